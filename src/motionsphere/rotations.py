@@ -1,0 +1,391 @@
+"""Quaternion kernels, vectorised over any leading shape.
+
+Conventions, stated once for the whole project:
+
+* Quaternions are ``(w, x, y, z)`` (scalar first), Hamilton product, unit length, and represent
+  *active* rotations of column vectors: ``v' = q ⊗ (0, v) ⊗ q⁻¹``.
+* Arrays of quaternions have shape ``(..., 4)``; arrays of vectors ``(..., 3)``; every function
+  broadcasts its leading dimensions the way numpy does.
+* Angles are radians. Euler angles exist only through :func:`quat_from_euler` /
+  :func:`euler_from_quat`, with an explicit scipy order string (upper case = intrinsic).
+* scipy's ``Rotation`` is ``(x, y, z, w)`` by default; this module talks to it only with
+  ``scalar_first=True``. :func:`quat_xyzw_from_wxyz` and :func:`quat_wxyz_from_xyzw` are the only
+  converters, for file formats that store ``(x, y, z, w)`` (glTF).
+
+The kernels do not validate: call :func:`check_quaternions` once at a boundary (a reader, a public
+constructor) and then compute freely.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial.transform import Rotation
+
+from .errors import QuaternionError
+
+__all__ = [
+    "canonicalize_hemisphere",
+    "check_quaternions",
+    "euler_from_quat",
+    "matrix_from_quat",
+    "quat_angle",
+    "quat_apply",
+    "quat_between",
+    "quat_conjugate",
+    "quat_exp",
+    "quat_from_axis_angle",
+    "quat_from_euler",
+    "quat_from_matrix",
+    "quat_identity",
+    "quat_inverse",
+    "quat_log",
+    "quat_multiply",
+    "quat_normalize",
+    "quat_slerp",
+    "quat_wxyz_from_xyzw",
+    "quat_xyzw_from_wxyz",
+    "axis_angle_from_quat",
+    "swing_twist",
+    "twist_angle",
+]
+
+Array = NDArray[np.float64]
+
+#: Below this norm a quaternion is treated as zero (not a rotation).
+_ZERO_NORM = 1e-12
+
+
+def check_quaternions(q: ArrayLike, *, name: str = "quaternions", unit_tol: float | None = 1e-3) -> Array:
+    """Validate and normalise an array of quaternions.
+
+    Parameters
+    ----------
+    q : array-like, shape (..., 4)
+        Quaternions (w, x, y, z).
+    name : str
+        What the array is called in error messages.
+    unit_tol : float or None
+        Largest accepted ``| |q| - 1 |``; ``None`` accepts any non-zero norm.
+
+    Returns
+    -------
+    ndarray, shape (..., 4), float64
+        Unit quaternions.
+
+    Raises
+    ------
+    QuaternionError
+        For a wrong shape, NaN or infinite values, zero norm, or a norm further than ``unit_tol``
+        from 1. The message names the first offending index.
+    """
+    arr = np.asarray(q, dtype=np.float64)
+    if arr.ndim == 0 or arr.shape[-1] != 4:
+        raise QuaternionError(f"expected {name} to have shape (..., 4), got {arr.shape}")
+    finite = np.isfinite(arr).all(axis=-1)
+    if not finite.all():
+        idx = tuple(int(i) for i in np.argwhere(~finite)[0])
+        raise QuaternionError(f"{name}{list(idx)} is not finite: {arr[idx].tolist()}")
+    norm = np.linalg.norm(arr, axis=-1)
+    if (norm < _ZERO_NORM).any():
+        idx = tuple(int(i) for i in np.argwhere(norm < _ZERO_NORM)[0])
+        raise QuaternionError(f"{name}{list(idx)} has zero norm and is not a rotation")
+    if unit_tol is not None:
+        bad = np.abs(norm - 1.0) > unit_tol
+        if bad.any():
+            idx = tuple(int(i) for i in np.argwhere(bad)[0])
+            raise QuaternionError(
+                f"{name}{list(idx)} has norm {norm[idx]:.6g}, not 1 (tolerance {unit_tol:g})"
+            )
+    return arr / norm[..., None]
+
+
+def quat_identity(shape: tuple[int, ...] = ()) -> Array:
+    """Identity quaternions of shape ``shape + (4,)``."""
+    out = np.zeros((*shape, 4))
+    out[..., 0] = 1.0
+    return out
+
+
+def quat_normalize(q: ArrayLike) -> Array:
+    """Unit quaternions ``q / |q|``; raises :class:`QuaternionError` on zero or NaN input."""
+    return check_quaternions(q, unit_tol=None)
+
+
+def quat_multiply(a: ArrayLike, b: ArrayLike) -> Array:
+    """Hamilton product ``a ⊗ b`` (apply ``b`` first, then ``a``), shapes broadcast."""
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    aw, ax, ay, az = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
+    bw, bx, by, bz = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
+    return np.stack(
+        (
+            aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+        ),
+        axis=-1,
+    )
+
+
+def quat_conjugate(q: ArrayLike) -> Array:
+    """Conjugate ``(w, -x, -y, -z)``; the inverse of a unit quaternion."""
+    q = np.asarray(q, dtype=np.float64)
+    return q * np.array([1.0, -1.0, -1.0, -1.0])
+
+
+def quat_inverse(q: ArrayLike) -> Array:
+    """Inverse ``q* / |q|²`` (equal to the conjugate for unit quaternions)."""
+    q = np.asarray(q, dtype=np.float64)
+    return quat_conjugate(q) / np.sum(q * q, axis=-1, keepdims=True)
+
+
+def quat_apply(q: ArrayLike, v: ArrayLike) -> Array:
+    """Rotate vectors: ``q ⊗ (0, v) ⊗ q⁻¹`` for unit ``q``.
+
+    Parameters
+    ----------
+    q : array-like, shape (..., 4)
+    v : array-like, shape (..., 3)
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+    """
+    q = np.asarray(q, dtype=np.float64)
+    v = np.asarray(v, dtype=np.float64)
+    w = q[..., :1]
+    u = q[..., 1:]
+    t = 2.0 * np.cross(u, v)
+    return v + w * t + np.cross(u, t)
+
+
+def matrix_from_quat(q: ArrayLike) -> Array:
+    """Rotation matrices, shape (..., 3, 3), from unit quaternions (..., 4)."""
+    q = np.asarray(q, dtype=np.float64)
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    xx, yy, zz = x * x, y * y, z * z
+    xy, xz, yz = x * y, x * z, y * z
+    wx, wy, wz = w * x, w * y, w * z
+    m = np.stack(
+        (
+            1 - 2 * (yy + zz), 2 * (xy - wz), 2 * (xz + wy),
+            2 * (xy + wz), 1 - 2 * (xx + zz), 2 * (yz - wx),
+            2 * (xz - wy), 2 * (yz + wx), 1 - 2 * (xx + yy),
+        ),
+        axis=-1,
+    )  # fmt: skip
+    return m.reshape(q.shape[:-1] + (3, 3))
+
+
+def quat_from_matrix(m: ArrayLike) -> Array:
+    """Unit quaternions (..., 4) with ``w >= 0`` from rotation matrices (..., 3, 3)."""
+    m = np.asarray(m, dtype=np.float64)
+    if m.shape[-2:] != (3, 3):
+        raise QuaternionError(f"expected matrices of shape (..., 3, 3), got {m.shape}")
+    flat = m.reshape(-1, 3, 3)
+    q = Rotation.from_matrix(flat).as_quat(scalar_first=True)
+    q = q * np.where(q[:, :1] < 0, -1.0, 1.0)
+    return q.reshape(m.shape[:-2] + (4,))
+
+
+def quat_from_axis_angle(axis: ArrayLike, angle: ArrayLike) -> Array:
+    """Rotation by ``angle`` [rad] about ``axis`` (normalised here), shapes broadcast."""
+    axis = np.asarray(axis, dtype=np.float64)
+    angle = np.asarray(angle, dtype=np.float64)
+    n = np.linalg.norm(axis, axis=-1, keepdims=True)
+    if (n < _ZERO_NORM).any():
+        raise QuaternionError("rotation axis has zero length")
+    half = 0.5 * angle[..., None]
+    return np.concatenate((np.cos(half), np.sin(half) * axis / n), axis=-1)
+
+
+def axis_angle_from_quat(q: ArrayLike) -> tuple[Array, Array]:
+    """Split unit quaternions into unit axes (..., 3) and angles (...,) in [0, π].
+
+    The identity gets the axis (1, 0, 0).
+    """
+    v = quat_log(q)
+    angle = np.linalg.norm(v, axis=-1)
+    safe = np.where(angle[..., None] > 1e-15, v / np.maximum(angle, 1e-300)[..., None], 0.0)
+    axis = np.where(angle[..., None] > 1e-15, safe, np.array([1.0, 0.0, 0.0]))
+    return axis, angle
+
+
+def quat_exp(rotvec: ArrayLike) -> Array:
+    """Unit quaternions from rotation vectors (axis × angle [rad]), shape (..., 3) → (..., 4)."""
+    r = np.asarray(rotvec, dtype=np.float64)
+    angle = np.linalg.norm(r, axis=-1, keepdims=True)
+    half = 0.5 * angle
+    # sin(θ/2)/θ, with its Taylor series near 0
+    k = np.where(angle > 1e-8, np.sin(half) / np.maximum(angle, 1e-300), 0.5 - angle**2 / 48.0)
+    return np.concatenate((np.cos(half), k * r), axis=-1)
+
+
+def quat_log(q: ArrayLike) -> Array:
+    """Rotation vectors (axis × angle, angle in [0, π]) of unit quaternions; q and -q agree."""
+    q = np.asarray(q, dtype=np.float64)
+    q = q * np.where(q[..., :1] < 0, -1.0, 1.0)
+    v = q[..., 1:]
+    s = np.linalg.norm(v, axis=-1, keepdims=True)
+    angle = 2.0 * np.arctan2(s, q[..., :1])
+    k = np.where(s > 1e-12, angle / np.maximum(s, 1e-300), 2.0 / np.maximum(q[..., :1], 1e-300))
+    return k * v
+
+
+def quat_slerp(a: ArrayLike, b: ArrayLike, t: ArrayLike) -> Array:
+    """Shortest-path spherical linear interpolation, ``t`` in [0, 1], shapes broadcast.
+
+    ``t`` has the leading shape (no trailing 4); ``a`` and ``b`` are unit quaternions.
+    """
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    t = np.asarray(t, dtype=np.float64)[..., None]
+    d = np.sum(a * b, axis=-1, keepdims=True)
+    b = np.where(d < 0, -b, b)
+    d = np.abs(d)
+    theta = np.arccos(np.clip(d, -1.0, 1.0))
+    sin_theta = np.sin(theta)
+    near = sin_theta < 1e-9
+    safe = np.where(near, 1.0, sin_theta)
+    wa = np.where(near, 1.0 - t, np.sin((1.0 - t) * theta) / safe)
+    wb = np.where(near, t, np.sin(t * theta) / safe)
+    out = wa * a + wb * b
+    return out / np.linalg.norm(out, axis=-1, keepdims=True)
+
+
+def canonicalize_hemisphere(q: ArrayLike, axis: int = 0) -> Array:
+    """Flip signs along ``axis`` (time) so that neighbouring quaternions have a dot product >= 0.
+
+    The first element keeps its sign. Needed before interpolating, blending, filtering or drawing
+    a trajectory of rotations, so that ``q`` and ``-q`` (the same rotation) never make a jump.
+
+    Parameters
+    ----------
+    q : array-like, shape (..., 4)
+    axis : int
+        The time axis (not the last one).
+    """
+    q = np.asarray(q, dtype=np.float64)
+    ax = axis % q.ndim
+    if ax == q.ndim - 1:
+        raise QuaternionError("the time axis cannot be the quaternion axis")
+    qt = np.moveaxis(q, ax, 0)
+    if qt.shape[0] < 2:
+        return q.copy()
+    dots = np.sum(qt[1:] * qt[:-1], axis=-1)
+    signs = np.where(dots < 0, -1.0, 1.0)
+    flips = np.concatenate((np.ones((1,) + signs.shape[1:]), np.cumprod(signs, axis=0)), axis=0)
+    return np.moveaxis(qt * flips[..., None], 0, ax)
+
+
+def swing_twist(q: ArrayLike, axis: ArrayLike) -> tuple[Array, Array]:
+    """Split rotations into ``q = swing ⊗ twist`` about a unit ``axis``.
+
+    ``twist`` is a rotation about ``axis`` (applied first, in the rotated body's own frame) and
+    ``swing`` a rotation about an axis perpendicular to ``axis``. Near the 180° swing singularity
+    (``q`` has no component about ``axis``) the twist is the identity.
+
+    Parameters
+    ----------
+    q : array-like, shape (..., 4)
+    axis : array-like, shape (..., 3)
+        Unit twist axis.
+
+    Returns
+    -------
+    swing, twist : ndarray, shape (..., 4)
+        Both with ``w >= 0``.
+    """
+    q = np.asarray(q, dtype=np.float64)
+    axis = np.asarray(axis, dtype=np.float64)
+    q = q * np.where(q[..., :1] < 0, -1.0, 1.0)
+    proj = np.sum(q[..., 1:] * axis, axis=-1, keepdims=True) * axis
+    twist = np.concatenate((q[..., :1] * np.ones_like(proj[..., :1]), proj), axis=-1)
+    n = np.linalg.norm(twist, axis=-1, keepdims=True)
+    twist = np.where(n > 1e-12, twist / np.maximum(n, 1e-300), quat_identity())
+    swing = quat_multiply(q, quat_conjugate(twist))
+    swing = swing * np.where(swing[..., :1] < 0, -1.0, 1.0)
+    return swing, twist
+
+
+def twist_angle(q: ArrayLike, axis: ArrayLike) -> Array:
+    """Signed twist angle [rad] in (-π, π] of ``q`` about the unit ``axis`` (see :func:`swing_twist`)."""
+    q = np.asarray(q, dtype=np.float64)
+    axis = np.asarray(axis, dtype=np.float64)
+    q = q * np.where(q[..., :1] < 0, -1.0, 1.0)
+    s = np.sum(q[..., 1:] * axis, axis=-1)
+    angle = 2.0 * np.arctan2(s, q[..., 0])
+    return np.where(angle <= -np.pi, angle + 2 * np.pi, angle)
+
+
+def quat_angle(a: ArrayLike, b: ArrayLike | None = None) -> Array:
+    """Geodesic angle [rad] in [0, π] between rotations ``a`` and ``b`` (or of ``a`` from identity).
+
+    Uses ``2·atan2(|vec(a⁻¹ b)|, |w|)``, which is accurate for small angles, and treats ``q`` and
+    ``-q`` as the same rotation.
+    """
+    r = np.asarray(a, dtype=np.float64) if b is None else quat_multiply(quat_conjugate(a), b)
+    return 2.0 * np.arctan2(np.linalg.norm(r[..., 1:], axis=-1), np.abs(r[..., 0]))
+
+
+def quat_between(u: ArrayLike, v: ArrayLike) -> Array:
+    """Shortest-arc rotations taking directions ``u`` to ``v`` (..., 3) → (..., 4).
+
+    For opposite directions the rotation is 180° about an axis perpendicular to ``u``.
+    """
+    u = np.asarray(u, dtype=np.float64)
+    v = np.asarray(v, dtype=np.float64)
+    u = u / np.linalg.norm(u, axis=-1, keepdims=True)
+    v = v / np.linalg.norm(v, axis=-1, keepdims=True)
+    u, v = np.broadcast_arrays(u, v)
+    d = np.sum(u * v, axis=-1, keepdims=True)
+    c = np.cross(u, v)
+    q = np.concatenate((1.0 + d, c), axis=-1)
+    opposite = (1.0 + d[..., 0]) < 1e-12
+    if opposite.any():
+        # any axis perpendicular to u: cross with the basis vector least aligned with u
+        uo = u[opposite]
+        basis = np.eye(3)[np.argmin(np.abs(uo), axis=-1)]
+        perp = np.cross(uo, basis)
+        perp /= np.linalg.norm(perp, axis=-1, keepdims=True)
+        q[opposite] = np.concatenate((np.zeros((len(uo), 1)), perp), axis=-1)
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
+def quat_from_euler(angles: ArrayLike, order: str, *, degrees: bool = False) -> Array:
+    """Quaternions (..., 4) from Euler angles (..., len(order)) through scipy.
+
+    ``order`` is scipy's string: upper case intrinsic (``"ZXY"``: ``R = Rz·Rx·Ry``, as in BVH),
+    lower case extrinsic.
+    """
+    angles = np.asarray(angles, dtype=np.float64)
+    n = len(order)
+    if angles.shape[-1:] != (n,):
+        raise QuaternionError(f"expected angles of shape (..., {n}) for order {order!r}")
+    flat = angles.reshape(-1, n)
+    q = Rotation.from_euler(order, flat, degrees=degrees).as_quat(scalar_first=True)
+    return q.reshape(angles.shape[:-1] + (4,))
+
+
+def euler_from_quat(q: ArrayLike, order: str, *, degrees: bool = False) -> Array:
+    """Euler angles (..., 3) in scipy's ``order`` (see :func:`quat_from_euler`) from quaternions."""
+    q = np.asarray(q, dtype=np.float64)
+    flat = q.reshape(-1, 4)
+    with warnings.catch_warnings():  # gimbal lock: scipy warns, the rotation is still exact
+        warnings.simplefilter("ignore", UserWarning)
+        e = Rotation.from_quat(flat, scalar_first=True).as_euler(order, degrees=degrees)
+    return e.reshape(q.shape[:-1] + (len(order),))
+
+
+def quat_xyzw_from_wxyz(q: ArrayLike) -> Array:
+    """Reorder (w, x, y, z) → (x, y, z, w), for formats such as glTF."""
+    return np.roll(np.asarray(q, dtype=np.float64), -1, axis=-1)
+
+
+def quat_wxyz_from_xyzw(q: ArrayLike) -> Array:
+    """Reorder (x, y, z, w) → (w, x, y, z), for formats such as glTF."""
+    return np.roll(np.asarray(q, dtype=np.float64), 1, axis=-1)
