@@ -14,16 +14,21 @@ from .errors import (
     SkeletonError,
     SkeletonMismatch,
 )
+from .humanoid import SEGMENTS, Humanoid, JointSpec, humanoid
 from .io import load, save
+from .kinematics.retarget import to_humanoid
 from .motion import Motion
 from .skeleton import Skeleton
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "SEGMENTS",
     "FileExists",
     "FormatError",
+    "Humanoid",
     "InvalidJointName",
+    "JointSpec",
     "Motion",
     "MotionError",
     "MotionValueError",
@@ -31,6 +36,8 @@ __all__ = [
     "Skeleton",
     "SkeletonError",
     "SkeletonMismatch",
+    "humanoid",
     "load",
     "save",
+    "to_humanoid",
 ]

@@ -242,6 +242,27 @@ class Motion:
         """Warnings a reader recorded about the source (shown by ``motionsphere info``)."""
         return tuple(self.metadata.get("warnings", ()))
 
+    def summary(self) -> dict[str, Any]:
+        """A JSON-ready description: frames, rate, duration, joints with parents, bounds, warnings."""
+        pos = self.global_positions.reshape(-1, 3)
+        if self.skeleton.end_site_parents.size:
+            pos = np.concatenate((pos, self.end_site_positions.reshape(-1, 3)))
+        sk = self.skeleton
+        return {
+            "format": self.metadata.get("format"),
+            "source": self.metadata.get("source"),
+            "frames": self.num_frames,
+            "fps": self.fps,
+            "duration_s": self.duration,
+            "joints": [
+                {"name": n, "parent": None if p < 0 else sk.names[p]}
+                for n, p in zip(sk.names, sk.parents, strict=True)
+            ],
+            "end_sites": int(sk.end_site_parents.size),
+            "bounding_box_m": {"min": pos.min(axis=0).tolist(), "max": pos.max(axis=0).tolist()},
+            "warnings": list(self.warnings),
+        }
+
     def __repr__(self) -> str:
         return (
             f"Motion({self.num_frames} frames at {self.fps:g} Hz, {self.num_joints} joints, "

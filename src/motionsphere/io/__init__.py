@@ -31,9 +31,7 @@ def _by_name(name: str) -> Format:
     for f in formats():
         if f.name == name.lower():
             return f
-    raise MotionValueError(
-        f"unknown format {name!r}; known formats: {', '.join(f.name for f in formats())}"
-    )
+    raise MotionValueError(f"unknown format {name!r}; known formats: {', '.join(f.name for f in formats())}")
 
 
 def format_for(path: str | Path, format: str | None = None, *, writing: bool = False) -> Format:
@@ -50,9 +48,7 @@ def format_for(path: str | Path, format: str | None = None, *, writing: bool = F
             candidates = [f for f in candidates if f.dumps is not None]
         if not candidates:
             verb = "write" if writing else "read"
-            exts = sorted(
-                {e for f in formats() if (f.dumps if writing else f.load) for e in f.extensions}
-            )
+            exts = sorted({e for f in formats() if (f.dumps if writing else f.load) for e in f.extensions})
             raise FormatError(
                 f"no format to {verb} files ending in {ext or '(none)'!r}; known endings: "
                 f"{', '.join(exts)} (or pass format=...)",

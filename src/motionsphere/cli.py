@@ -1,0 +1,165 @@
+"""The ``motionsphere`` command: a thin shell over the public API.
+
+User errors (bad files, bad options) print one line naming the file and line and exit with
+code 2; no traceback.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    help="Author, edit and validate human motion data (BVH, OpenIA text, ...).",
+    pretty_exceptions_enable=False,
+)
+
+OptionList = Annotated[
+    list[str] | None,
+    typer.Option("--option", "-O", help="Reader option KEY=VALUE (repeatable), e.g. -O units=cm -O fps=100."),
+]
+
+
+def _parse_options(items: list[str] | None) -> dict[str, Any]:
+    from .errors import MotionValueError
+
+    out: dict[str, Any] = {}
+    for item in items or ():
+        key, sep, raw = item.partition("=")
+        if not sep or not key.strip():
+            raise MotionValueError(f"option {item!r} is not KEY=VALUE")
+        try:
+            value = json.loads(raw)
+        except json.JSONDecodeError:
+            value = raw
+        out[key.strip()] = value
+    return out
+
+
+def _tree(summary: dict[str, Any]) -> list[str]:
+    depth: dict[str, int] = {}
+    lines = []
+    for j in summary["joints"]:
+        d = 0 if j["parent"] is None else depth[j["parent"]] + 1
+        depth[j["name"]] = d
+        lines.append("  " * (d + 1) + j["name"] + (" (root)" if j["parent"] is None else ""))
+    return lines
+
+
+@app.command()
+def info(
+    file: Annotated[Path, typer.Argument(help="A motion file.")],
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON instead of text.")] = False,
+    format: Annotated[str | None, typer.Option(help="Format name, if the ending is ambiguous.")] = None,
+    option: OptionList = None,
+) -> None:
+    """Describe a motion file: format, joints, frames, rate, duration, bounds, warnings."""
+    from . import load
+
+    motion = load(file, format=format, **_parse_options(option))
+    s = motion.summary()
+    s["file"] = str(file)
+    if as_json:
+        typer.echo(json.dumps(s, indent=2))
+        return
+    lo, hi = s["bounding_box_m"]["min"], s["bounding_box_m"]["max"]
+    out = [
+        f"file      {file}",
+        f"format    {s['format']}",
+        f"frames    {s['frames']} at {s['fps']:g} Hz ({s['duration_s']:.3f} s)",
+        f"joints    {len(s['joints'])} (+{s['end_sites']} end sites)",
+        *_tree(s),
+        "bounds    min ({:.3f}, {:.3f}, {:.3f}) m  max ({:.3f}, {:.3f}, {:.3f}) m".format(*lo, *hi),
+    ]
+    out.append("warnings  " + ("none" if not s["warnings"] else ""))
+    out += [f"  - {w}" for w in s["warnings"]]
+    typer.echo("\n".join(out))
+
+
+@app.command()
+def convert(
+    source: Annotated[Path, typer.Argument(help="File to read.")],
+    target: Annotated[Path, typer.Argument(help="File to write; its ending picks the format.")],
+    humanoid: Annotated[
+        bool, typer.Option("--humanoid", help="Map onto the 14-segment humanoid first.")
+    ] = False,
+    overwrite: Annotated[bool, typer.Option(help="Replace the target if it exists.")] = False,
+    option: OptionList = None,
+) -> None:
+    """Convert a motion file to another format (optionally mapped onto the humanoid)."""
+    from . import load, save, to_humanoid
+    from .errors import FileExists
+
+    if source.resolve() == target.resolve():
+        raise FileExists(f"{target} is the source file; write to another path")
+    motion = load(source, **_parse_options(option))
+    if humanoid:
+        motion = to_humanoid(motion)
+    path = save(motion, target, overwrite=overwrite)
+    typer.echo(f"wrote {path} ({motion.num_frames} frames, {motion.num_joints} joints, {motion.fps:g} Hz)")
+
+
+@app.command()
+def demo(
+    out: Annotated[Path, typer.Option(help="Folder to write into (created if needed).")] = Path(
+        "motionsphere-demo"
+    ),
+    variant: Annotated[str, typer.Option(help="Body: male, female or skeletal.")] = "male",
+    height: Annotated[float, typer.Option(help="Stature [m].")] = 1.75,
+    fps: Annotated[float, typer.Option(help="Frame rate [Hz].")] = 60.0,
+) -> None:
+    """Author a boxing hook on the humanoid from key poses and write it as BVH and OpenIA text.
+
+    The files hook.bvh and hook.txt in OUT are the demo's own and are replaced on each run.
+    """
+    from . import humanoid as build
+    from . import save
+    from .demo import boxing_hook
+
+    model = build(variant, height)
+    motion = boxing_hook(model, fps=fps)
+    written = [save(motion, out / "hook.bvh", overwrite=True), save(motion, out / "hook.txt", overwrite=True)]
+    s = motion.summary()
+    typer.echo(
+        f"authored a right boxing hook on the {model!r}: {motion.num_frames} frames at {fps:g} Hz "
+        f"({s['duration_s']:.2f} s), {len(s['joints'])} segments"
+    )
+    for p in written:
+        typer.echo(f"  wrote {p}")
+    typer.echo(f"next: motionsphere info {written[0]}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point: run the app, turning motionsphere's own errors into one line and exit code 2."""
+    from .errors import MotionError
+
+    try:
+        app(args=argv, standalone_mode=False)
+    except MotionError as e:
+        typer.echo(f"motionsphere: error: {e}", err=True)
+        return 2
+    except OSError as e:  # a folder that cannot be created, a disk that is full...
+        typer.echo(f"motionsphere: error: {e}", err=True)
+        return 2
+    except typer.Exit as e:
+        return e.exit_code
+    except typer.Abort:
+        return 1
+    except Exception as e:  # click usage errors
+        import click
+
+        if isinstance(e, click.ClickException):
+            e.show()
+            return e.exit_code
+        raise
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
