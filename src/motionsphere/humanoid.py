@@ -10,6 +10,7 @@ parallel to the world, so a joint's global rotation is its rotation from the res
 
 from __future__ import annotations
 
+import re
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -259,7 +260,9 @@ def _read_config(path: str) -> dict:
             text = Path(path).read_text("utf-8")
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
-        raise FormatError(f"not valid TOML: {e}", path=path or "humanoid.toml", line=e.lineno) from None
+        m = re.search(r"at line (\d+)", str(e))  # Python < 3.14 has no e.lineno
+        line = int(m[1]) if m else None
+        raise FormatError(f"not valid TOML: {e}", path=path or "humanoid.toml", line=line) from None
     except OSError as e:
         raise FormatError(f"cannot read humanoid config: {e.strerror}", path=path) from None
 

@@ -84,21 +84,24 @@ def check_quaternions(q: ArrayLike, *, name: str = "quaternions", unit_tol: floa
     arr = np.asarray(q, dtype=np.float64)
     if arr.ndim == 0 or arr.shape[-1] != 4:
         raise QuaternionError(f"expected {name} to have shape (..., 4), got {arr.shape}")
+
+    def where(bad: NDArray[np.bool_]) -> tuple[tuple[int, ...], str]:
+        idx = tuple(int(i) for i in np.argwhere(bad)[0])
+        return idx, f"{name}{list(idx)}" if idx else name  # a single quaternion has no index
+
     finite = np.isfinite(arr).all(axis=-1)
     if not finite.all():
-        idx = tuple(int(i) for i in np.argwhere(~finite)[0])
-        raise QuaternionError(f"{name}{list(idx)} is not finite: {arr[idx].tolist()}")
+        idx, at = where(~finite)
+        raise QuaternionError(f"{at} is not finite: {arr[idx].tolist()}")
     norm = np.linalg.norm(arr, axis=-1)
     if (norm < _ZERO_NORM).any():
-        idx = tuple(int(i) for i in np.argwhere(norm < _ZERO_NORM)[0])
-        raise QuaternionError(f"{name}{list(idx)} has zero norm and is not a rotation")
+        idx, at = where(norm < _ZERO_NORM)
+        raise QuaternionError(f"{at} has zero norm and is not a rotation")
     if unit_tol is not None:
         bad = np.abs(norm - 1.0) > unit_tol
         if bad.any():
-            idx = tuple(int(i) for i in np.argwhere(bad)[0])
-            raise QuaternionError(
-                f"{name}{list(idx)} has norm {norm[idx]:.6g}, not 1 (tolerance {unit_tol:g})"
-            )
+            idx, at = where(bad)
+            raise QuaternionError(f"{at} has norm {norm[idx]:.6g}, not 1 (tolerance {unit_tol:g})")
     return arr / norm[..., None]
 
 
@@ -200,7 +203,9 @@ def quat_from_axis_angle(axis: ArrayLike, angle: ArrayLike) -> Array:
     if (n < _ZERO_NORM).any():
         raise QuaternionError("rotation axis has zero length")
     half = 0.5 * angle[..., None]
-    return np.concatenate((np.cos(half), np.sin(half) * axis / n), axis=-1)
+    vec = np.sin(half) * axis / n
+    w = np.broadcast_to(np.cos(half), vec.shape[:-1] + (1,))  # one angle for many axes broadcasts
+    return np.concatenate((w, vec), axis=-1)
 
 
 def axis_angle_from_quat(q: ArrayLike) -> tuple[Array, Array]:
@@ -317,9 +322,12 @@ def twist_angle(q: ArrayLike, axis: ArrayLike) -> Array:
     q = np.asarray(q, dtype=np.float64)
     axis = np.asarray(axis, dtype=np.float64)
     q = q * np.where(q[..., :1] < 0, -1.0, 1.0)
+    w = q[..., 0] + 0.0  # -0.0 → +0.0, else atan2(+0, -0) = π and the angle would be 2π
     s = np.sum(q[..., 1:] * axis, axis=-1)
-    angle = 2.0 * np.arctan2(s, q[..., 0])
-    return np.where(angle <= -np.pi, angle + 2 * np.pi, angle)
+    angle = 2.0 * np.arctan2(s, w)
+    angle = np.where(angle <= -np.pi, angle + 2 * np.pi, angle)
+    # at the 180° swing singularity swing_twist returns the identity twist; agree with it
+    return np.where(np.hypot(s, w) > 1e-12, angle, 0.0)
 
 
 def quat_angle(a: ArrayLike, b: ArrayLike | None = None) -> Array:

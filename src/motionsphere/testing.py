@@ -24,6 +24,7 @@ def assert_quats_close(actual: ArrayLike, desired: ArrayLike, *, atol: float = 1
     angle = np.atleast_1d(quat_angle(a, d))
     if not np.all(angle <= atol):
         i = np.unravel_index(int(np.nanargmax(np.where(np.isnan(angle), np.inf, angle))), angle.shape)
+        i = tuple(int(k) for k in i)  # print (1, 2), not (np.int64(1), np.int64(2))
         raise AssertionError(
             f"rotations differ by up to {float(angle[i]):.3g} rad (atol {atol:g}) at index {i}: "
             f"{a.reshape(-1, 4)[np.ravel_multi_index(i, angle.shape)] if a.ndim > 1 else a} vs "
