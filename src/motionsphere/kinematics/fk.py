@@ -39,8 +39,9 @@ def forward_kinematics(
     global_positions : ndarray, shape (F, J, 3) [m]
     """
     n_frames, n_joints = local_rotations.shape[:2]
-    g_rot = np.empty((n_frames, n_joints, 4))
-    g_pos = np.empty((n_frames, n_joints, 3))
+    # joint-major buffers keep each joint's frames contiguous for the per-joint products
+    g_rot = np.empty((n_joints, n_frames, 4))
+    g_pos = np.empty((n_joints, n_frames, 3))
     for j in range(n_joints):
         if j == 0 and root_positions is not None:
             t = root_positions
@@ -50,9 +51,9 @@ def forward_kinematics(
             t = offsets[j]
         p = parents[j]
         if p < 0:
-            g_rot[:, j] = local_rotations[:, j]
-            g_pos[:, j] = t
+            g_rot[j] = local_rotations[:, j]
+            g_pos[j] = t
         else:
-            g_rot[:, j] = quat_multiply(g_rot[:, p], local_rotations[:, j])
-            g_pos[:, j] = g_pos[:, p] + quat_apply(g_rot[:, p], t)
-    return g_rot, g_pos
+            g_rot[j] = quat_multiply(g_rot[p], local_rotations[:, j])
+            g_pos[j] = g_pos[p] + quat_apply(g_rot[p], t)
+    return np.ascontiguousarray(g_rot.transpose(1, 0, 2)), np.ascontiguousarray(g_pos.transpose(1, 0, 2))
