@@ -136,28 +136,20 @@ def demo(
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point: run the app, turning motionsphere's own errors into one line and exit code 2."""
+    """Entry point: run the app, turning motionsphere's own errors into one line and exit code 2.
+
+    Usage errors are typer's (exit code 2 with its message); anything else is a bug and keeps its
+    traceback.
+    """
     from .errors import MotionError
 
     try:
-        app(args=argv, standalone_mode=False)
-    except MotionError as e:
+        app(args=argv)
+    except SystemExit as e:  # typer ends every run, and every usage error, this way
+        return e.code if isinstance(e.code, int) else (0 if e.code is None else 1)
+    except (MotionError, OSError) as e:  # a bad file or option; a folder that cannot be made
         typer.echo(f"motionsphere: error: {e}", err=True)
         return 2
-    except OSError as e:  # a folder that cannot be created, a disk that is full...
-        typer.echo(f"motionsphere: error: {e}", err=True)
-        return 2
-    except typer.Exit as e:
-        return e.exit_code
-    except typer.Abort:
-        return 1
-    except Exception as e:  # click usage errors
-        import click
-
-        if isinstance(e, click.ClickException):
-            e.show()
-            return e.exit_code
-        raise
     return 0
 
 

@@ -25,11 +25,7 @@ UNIT_TOLERANCE = 1e-3
 
 
 def _freeze_mapping(m: Mapping[str, Any] | None) -> Mapping[str, Any]:
-    if m is None:
-        return MappingProxyType({})
-    if isinstance(m, MappingProxyType):
-        return m
-    return MappingProxyType(dict(m))
+    return MappingProxyType({} if m is None else dict(m))
 
 
 @dataclass(frozen=True, eq=False)
@@ -69,10 +65,9 @@ class Motion:
     def __post_init__(self) -> None:
         if not isinstance(self.skeleton, Skeleton):
             raise MotionValueError(f"skeleton must be a Skeleton, got {type(self.skeleton).__name__}")
-        try:
-            fps = float(self.fps)
-        except (TypeError, ValueError):
-            raise MotionValueError(f"fps must be a number, got {self.fps!r}") from None
+        if isinstance(self.fps, bool) or not isinstance(self.fps, int | float | np.integer | np.floating):
+            raise MotionValueError(f"fps must be a number, got {self.fps!r}")
+        fps = float(self.fps)
         if not np.isfinite(fps) or fps <= 0:
             raise MotionValueError(f"fps must be a positive number [Hz], got {self.fps!r}")
         object.__setattr__(self, "fps", fps)
@@ -197,6 +192,8 @@ class Motion:
 
         A single integer gives a one-frame Motion. Cached kinematics are sliced, not recomputed.
         """
+        if isinstance(key, bool | np.bool_):
+            raise IndexError("frames are selected by an int, a slice, or an array of ints or bools")
         if isinstance(key, int | np.integer):
             n = self.num_frames
             if not -n <= key < n:
@@ -205,7 +202,11 @@ class Motion:
         elif not isinstance(key, slice):
             key = np.asarray(key)
             if key.dtype == bool:
+                if key.shape != (self.num_frames,):
+                    raise IndexError(f"a frame mask needs {self.num_frames} entries, got shape {key.shape}")
                 key = np.flatnonzero(key)
+            elif key.size == 0:
+                raise MotionValueError("frame selection is empty")
             if key.ndim != 1 or not np.issubdtype(key.dtype, np.integer):
                 raise IndexError("frames are selected by an int, a slice, or a 1-D array of ints")
             if key.size and (key.max() >= self.num_frames or key.min() < -self.num_frames):

@@ -351,8 +351,16 @@ def quat_between(u: ArrayLike, v: ArrayLike) -> Array:
     """
     u = np.asarray(u, dtype=np.float64)
     v = np.asarray(v, dtype=np.float64)
-    u = u / np.linalg.norm(u, axis=-1, keepdims=True)
-    v = v / np.linalg.norm(v, axis=-1, keepdims=True)
+    nu = np.linalg.norm(u, axis=-1, keepdims=True)
+    nv = np.linalg.norm(v, axis=-1, keepdims=True)
+    if (
+        (nu < _ZERO_NORM).any()
+        or (nv < _ZERO_NORM).any()
+        or not (np.isfinite(nu).all() and np.isfinite(nv).all())
+    ):
+        raise QuaternionError("quat_between needs finite, non-zero directions")
+    u = u / nu
+    v = v / nv
     u, v = np.broadcast_arrays(u, v)
     d = np.sum(u * v, axis=-1, keepdims=True)
     c = np.cross(u, v)

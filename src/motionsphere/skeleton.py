@@ -15,12 +15,23 @@ __all__ = ["Skeleton", "frozen_array"]
 
 
 def frozen_array(a: ArrayLike, dtype=np.float64) -> NDArray:
-    """``a`` as a read-only array of ``dtype``, copied unless it already is one."""
+    """``a`` as a read-only array of ``dtype``, copied unless nothing can write to its memory.
+
+    A read-only view of a writable array is copied too, so the caller keeps no handle on it.
+    """
     arr = np.asarray(a, dtype=dtype)
-    if arr.flags.writeable or not arr.flags.c_contiguous:
+    if not arr.flags.c_contiguous or _writable_somewhere(arr):
         arr = np.array(arr, dtype=dtype, order="C", copy=True)
     arr.setflags(write=False)
     return arr
+
+
+def _writable_somewhere(arr: np.ndarray) -> bool:
+    while isinstance(arr, np.ndarray):
+        if arr.flags.writeable:
+            return True
+        arr = arr.base
+    return arr is not None  # memory owned by another object (a buffer, bytes, mmap)
 
 
 @dataclass(frozen=True, eq=False)
@@ -69,6 +80,11 @@ class Skeleton:
         parents = np.asarray(self.parents)
         if parents.shape != (j,) or not np.issubdtype(parents.dtype, np.integer):
             raise SkeletonError(f"parents must be {j} integers, got shape {parents.shape}")
+        if (parents < -1).any():
+            i = int(np.argmax(parents < -1))
+            raise SkeletonError(
+                f"joint {names[i]!r} (index {i}) has parent {int(parents[i])}: use -1 for a root"
+            )
         if parents[0] != -1:
             raise SkeletonError(f"the first joint {names[0]!r} must be a root (parent -1)")
         order = np.arange(j)
@@ -87,12 +103,20 @@ class Skeleton:
             i = int(np.argmax(~np.isfinite(offsets).all(axis=1)))
             raise SkeletonError(f"offset of joint {names[i]!r} is not finite: {offsets[i]}")
         object.__setattr__(self, "offsets", frozen_array(offsets))
-        ep = np.asarray(self.end_site_parents).reshape(-1)
-        if ep.size and (not np.issubdtype(ep.dtype, np.integer) or (ep < 0).any() or (ep >= j).any()):
-            raise SkeletonError("end_site_parents must be joint indices")
-        eo = np.asarray(self.end_site_offsets, dtype=np.float64).reshape(-1, 3)
-        if len(eo) != len(ep):
+        ep = np.asarray(self.end_site_parents)
+        eo = np.asarray(self.end_site_offsets, dtype=np.float64)
+        if ep.size == 0 and eo.size == 0:
+            ep, eo = np.zeros(0, np.int64), np.zeros((0, 3))
+        if ep.ndim != 1 or (ep.size and not np.issubdtype(ep.dtype, np.integer)):
+            raise SkeletonError(f"end_site_parents must be a 1-D array of joint indices, got {ep!r}")
+        bad = (ep < 0) | (ep >= j)
+        if bad.any():
+            k = int(np.argmax(bad))
+            raise SkeletonError(f"end_site_parents[{k}] is {int(ep[k])}, not a joint index (0..{j - 1})")
+        if eo.ndim == 2 and eo.shape[1] == 3 and len(eo) != len(ep):
             raise SkeletonError(f"{len(ep)} end sites but {len(eo)} end-site offsets")
+        if eo.shape != (len(ep), 3):
+            raise SkeletonError(f"end_site_offsets must have shape ({len(ep)}, 3), got {eo.shape}")
         if not np.isfinite(eo).all():
             raise SkeletonError("end-site offsets must be finite")
         object.__setattr__(self, "end_site_parents", frozen_array(ep, np.int64))
@@ -110,6 +134,8 @@ class Skeleton:
 
     def index(self, name: str | int) -> int:
         """Index of a joint by name (an int passes through, checked). Raises :class:`InvalidJointName`."""
+        if isinstance(name, bool | np.bool_):
+            raise InvalidJointName(str(name), self.names)
         if isinstance(name, int | np.integer):
             if not -self.num_joints <= name < self.num_joints:
                 raise InvalidJointName(str(name), self.names)
