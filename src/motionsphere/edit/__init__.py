@@ -1,5 +1,54 @@
-"""Editing: keyframes and SLERP (operations, displacement layers and the edit session come later)."""
+"""Editing: FK posing on the humanoid's DoF, displacement layers, keyframes, and the edit session.
 
-from .keyframes import interpolate_keyframes, motion_from_keyframes
+Every function takes and returns immutable :class:`~motionsphere.Motion` values.
 
-__all__ = ["interpolate_keyframes", "motion_from_keyframes"]
+* :mod:`.fk` — :func:`rotate_joint`, :func:`set_dofs`, :func:`move_root` (FK editing within limits).
+* :mod:`.layers` — :func:`displace`, :func:`edit_with_layer`, :class:`Layer` (per-frame, inter-frame,
+  intra-frame and full-frame edits spread smoothly in time).
+* :mod:`.keyframes` — :class:`Keyframe`, :func:`capture`, :func:`build_motion`,
+  :func:`compose_from_scratch` (SLERP or C² spline with fast/medium/slow intermediate frames).
+* :mod:`.session` — :class:`EditSession` (undo/redo, replayable JSON history, autosave, recovery).
+"""
+
+from .fk import EditInfo, InvalidDoF, frame_indices, joint_dofs, move_root, rotate_joint, set_dofs
+from .keyframes import (
+    EASINGS,
+    INTERMEDIATE,
+    Keyframe,
+    build_motion,
+    capture,
+    compose_from_scratch,
+    interpolate_keyframes,
+    motion_from_keyframes,
+    rekey,
+)
+from .layers import FALLOFFS, SCOPES, Layer, apply_layers, displace, edit_with_layer
+from .session import OPERATIONS, EditSession, load_history
+
+__all__ = [
+    "EASINGS",
+    "FALLOFFS",
+    "INTERMEDIATE",
+    "OPERATIONS",
+    "SCOPES",
+    "EditInfo",
+    "EditSession",
+    "InvalidDoF",
+    "Keyframe",
+    "Layer",
+    "apply_layers",
+    "build_motion",
+    "capture",
+    "compose_from_scratch",
+    "displace",
+    "edit_with_layer",
+    "frame_indices",
+    "interpolate_keyframes",
+    "joint_dofs",
+    "load_history",
+    "motion_from_keyframes",
+    "move_root",
+    "rekey",
+    "rotate_joint",
+    "set_dofs",
+]
