@@ -79,7 +79,7 @@ class Motion:
         n = rot.shape[0]
         if n == 0:
             raise MotionValueError("a motion needs at least one frame")
-        if rot.flags.writeable or not _is_unit(rot):
+        if not _is_unit(rot):  # unit quaternions are kept bit for bit
             try:
                 rot = check_quaternions(rot, name="local_rotations", unit_tol=UNIT_TOLERANCE)
             except QuaternionError as e:
@@ -272,6 +272,6 @@ class Motion:
 
 
 def _is_unit(rot: NDArray[np.float64]) -> bool:
-    """Cheap check used to skip revalidating arrays that a kernel just produced read-only."""
+    """All finite and of unit norm to rounding (|q|² within 1e-12 of 1); NaN fails."""
     norm = np.einsum("...i,...i->...", rot, rot)
-    return bool(np.all(np.abs(norm - 1.0) < 1e-9))
+    return bool(np.all(np.abs(norm - 1.0) < 1e-12))
