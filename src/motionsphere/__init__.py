@@ -4,6 +4,7 @@ Quaternions are (w, x, y, z); the world is right-handed, Z up, in metres and sec
 humanoid's rest pose faces +X. See ``motionsphere.rotations`` for the conventions in full.
 """
 
+from .edit import EditSession, build_motion, displace, edit_with_layer, rotate_joint, set_dofs
 from .errors import (
     FileExists,
     FormatError,
@@ -16,6 +17,8 @@ from .errors import (
 )
 from .humanoid import SEGMENTS, Humanoid, JointSpec, humanoid
 from .io import load, save
+from .kinematics.ik import fixed_feet, pin, reach
+from .kinematics.limits import JointLimit, JointLimits
 from .kinematics.retarget import to_humanoid
 from .motion import Motion
 from .skeleton import Skeleton
@@ -24,10 +27,13 @@ __version__ = "0.1.0"
 
 __all__ = [
     "SEGMENTS",
+    "EditSession",
     "FileExists",
     "FormatError",
     "Humanoid",
     "InvalidJointName",
+    "JointLimit",
+    "JointLimits",
     "JointSpec",
     "Motion",
     "MotionError",
@@ -36,8 +42,16 @@ __all__ = [
     "Skeleton",
     "SkeletonError",
     "SkeletonMismatch",
+    "build_motion",
+    "displace",
+    "edit_with_layer",
+    "fixed_feet",
     "humanoid",
     "load",
+    "pin",
+    "reach",
+    "rotate_joint",
     "save",
+    "set_dofs",
     "to_humanoid",
 ]

@@ -140,11 +140,12 @@ class JointSpec:
         out = np.zeros(q.shape[:-1] + (len(self.dof),))
         if self.kind == "fixed":
             return out
+        if self.kind == "hinge":  # the nearest rotation about the axis, as the joint limits take it
+            out[..., 0] = twist_angle(q, self.axes[0])
+            return out
         t = self._twist_index
         if t is None:
-            swing = q * np.where(q[..., :1] < 0, -1.0, 1.0)
-            if len(self.dof) == 2:
-                swing, _ = swing_twist(q, self.bone_axis)
+            swing, _ = swing_twist(q, self.bone_axis)
         else:
             swing, twist = swing_twist(q, self.bone_axis)
             out[..., t] = twist_angle(twist, self.axes[t])
@@ -422,6 +423,17 @@ def _joint_spec(joints: dict, name: str, where: str) -> JointSpec:
             raise FormatError(f"limits.{d} has min > max: [{lo}, {hi}]", path=where, field=f"joints.{name}")
         axes.append(axis / np.linalg.norm(axis))
         limits.append(np.radians([lo, hi]))
+    unit_bone = bone_axis / np.linalg.norm(bone_axis)
+    swing = [a for a in axes if abs(abs(a @ unit_bone) - 1.0) > 1e-9]
+    if len(dof) > 1 and (
+        any(abs(a @ unit_bone) > 1e-9 for a in swing) or (len(swing) == 2 and abs(swing[0] @ swing[1]) > 1e-9)
+    ):
+        raise FormatError(
+            "swing axes must be perpendicular to the bone axis and to each other (a twist axis must be "
+            "the bone axis)",
+            path=where,
+            field=f"joints.{name}",
+        )
     return JointSpec(
         name,
         frozen_array(bone_axis / np.linalg.norm(bone_axis)),

@@ -1,4 +1,4 @@
-"""Kinematics: forward kinematics (and, later, IK, joint limits and retargeting)."""
+"""Kinematics: forward kinematics, joint limits, two-bone IK and pinning, retargeting onto the humanoid."""
 
 from .fk import forward_kinematics
 

@@ -152,10 +152,14 @@ def _rest_frames(skeleton: Skeleton, mapping: Mapping[str, str]) -> dict[str, ND
             child = {"r_upper_arm": "r_lower_arm", "r_lower_arm": "r_hand", "l_upper_arm": "l_lower_arm",
                      "l_lower_arm": "l_hand", "r_upper_leg": "r_lower_leg", "r_lower_leg": "r_foot",
                      "l_upper_leg": "l_lower_leg", "l_lower_leg": "l_foot"}.get(seg)  # fmt: skip
-            if child in mapping:
+            j = skeleton.index(mapping[seg])
+            own_tips = tips[skeleton.end_site_parents == j]
+            if child in mapping:  # the next segment's joint: elbow, wrist, knee, ankle
                 bone = at[child] - at[seg]
-            else:
-                tip = _subtree_tip(skeleton, skeleton.index(mapping[seg]), rest, tips)
+            elif len(own_tips):  # the bone's own tip (OpenIA's wrists and ankles)
+                bone = own_tips[0] - at[seg]
+            else:  # a hand or foot: its farthest point (fingertips, toes)
+                tip = _subtree_tip(skeleton, j, rest, tips)
                 bone = (tip - at[seg]) if tip is not None else at[seg] - at[_PARENT[seg]]
         bone = bone / np.linalg.norm(bone)
         second = forward if abs(bone @ forward) < 0.9 else up
@@ -202,13 +206,13 @@ def to_humanoid(
     mapping = detect_mapping(src) if mapping is None else _check_mapping(mapping, src)
     if model is None:
         if height is None:
-            height = _source_height(motion)
+            height = _source_height(motion, mapping, variant)
         model = humanoid(variant, height, head="head" in mapping)
     dst = model.skeleton
     mapping = {s: j for s, j in mapping.items() if s in dst}
 
     a_src = _rest_frames(src, mapping)
-    a_dst = _rest_frames(dst, mapping)
+    a_dst = _rest_frames(dst, {s: s for s in dst.names})  # every humanoid landmark exists
     g_src = motion.global_rotations
     n = motion.num_frames
     g = np.empty((n, dst.num_joints, 4))
@@ -225,7 +229,7 @@ def to_humanoid(
     p_src = motion.global_positions
     hips = [src.index(mapping["r_upper_leg"]), src.index(mapping["l_upper_leg"])]
     mid_hips = p_src[:, hips].mean(axis=1)
-    scale = _leg_length(dst, dst.names.index("r_upper_leg")) / _leg_length(src, hips[0])
+    scale = _leg_length(dst, _IDENTITY_MAP) / _leg_length(src, mapping)
     meta = {
         "humanoid": {"variant": model.variant, "height": model.height},
         "retargeted_from": {
@@ -240,21 +244,29 @@ def to_humanoid(
     return Motion(dst, motion.fps, mid_hips * scale, local, metadata=meta)
 
 
-def _source_height(motion: Motion) -> float:
+def _source_height(motion: Motion, mapping: Mapping[str, str], variant: str) -> float:
     """Stature [m] recorded by the reader or a humanoid, else the rest pose's vertical extent."""
     meta = motion.metadata
     recorded = (meta.get("humanoid") or {}).get("height") or meta.get("height")
     if recorded:
         return float(recorded)
-    sk = motion.skeleton
-    pts = np.concatenate((sk.rest_positions(), sk.rest_end_site_positions()))
-    return float(np.clip(np.ptp(pts[:, 2]), 0.5, 2.5))
+    # leg length (thigh + shank) is a steadier measure of stature than the top of
+    # a head end site; the humanoid's proportions turn it into a height
+    per_metre = _leg_length(humanoid(variant, 1.0).skeleton, _IDENTITY_MAP)
+    return float(np.clip(_leg_length(motion.skeleton, mapping) / per_metre, 0.5, 2.5))
 
 
-def _leg_length(skeleton: Skeleton, hip: int) -> float:
-    """Rest distance from the hip joint down its chain to the lowest point (joints and tips) [m]."""
+def _leg_length(skeleton: Skeleton, mapping: Mapping[str, str]) -> float:
+    """Thigh plus shank length at rest (hip to knee to ankle joint centres) [m].
+
+    Bone lengths, not the vertical drop: many rest poses (CMU's) stand with the legs apart.
+    """
     rest = skeleton.rest_positions()
-    tips = skeleton.rest_end_site_positions()
-    below = skeleton.descendants(hip, include_self=True)
-    pts = np.concatenate((rest[below], tips[np.isin(skeleton.end_site_parents, below)]))
-    return float(rest[hip, 2] - pts[:, 2].min()) or 1.0
+    hip, knee = rest[skeleton.index(mapping["r_upper_leg"])], rest[skeleton.index(mapping["r_lower_leg"])]
+    if "r_foot" in mapping:
+        ankle = rest[skeleton.index(mapping["r_foot"])]
+    else:
+        j = skeleton.index(mapping["r_lower_leg"])
+        tips = skeleton.rest_end_site_positions()[skeleton.end_site_parents == j]
+        ankle = tips[0] if len(tips) else knee + (knee - hip)
+    return float(np.linalg.norm(knee - hip) + np.linalg.norm(ankle - knee)) or 1.0

@@ -1,0 +1,192 @@
+"""Two-bone IK: the vectorised closed form against ikpy, on the same targets, in one run.
+
+Run: ``.venv/bin/python benchmarks/bench_ik.py`` (about a minute; ``pip install ikpy`` for the
+comparison, which is skipped when ikpy is missing).
+
+Reports, per solve:
+
+* the raw position kernel :func:`motionsphere.kinematics.ik.solve_two_bone` on N targets in one
+  call (the figure to compare with KINEMATICS.md §1.3, 113 ns/solve);
+* the full humanoid :func:`motionsphere.kinematics.ik.reach` on an N-frame motion (one target per
+  frame): partial FK, hinge-form rotations, shoulder limits with the swivel search, the check FK
+  and a new Motion; with and without joint limits;
+* ikpy 4.2 on a 3-DoF arm (shoulder yaw + pitch, elbow pitch) with the humanoid's arm lengths,
+  a few hundred solves, extrapolated to N.
+
+Goals: ≤ 500 ns/solve vectorised, ≥ 10⁴ × faster than ikpy.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+import motionsphere as ms
+from motionsphere.kinematics.ik import EFFECTORS, _default_limits, reach, solve_two_bone
+
+
+def best_time(fn, repeats: int) -> float:
+    """Best wall time [s] of ``repeats`` calls."""
+    best = np.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def arm_targets(h: ms.Humanoid, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Reachable right-hand targets in front of the body: world points (n, 3) and the shoulder (3,)."""
+    sk = h.skeleton
+    shoulder = sk.rest_positions()[sk.index("r_upper_arm")]
+    lengths = sk.bone_lengths
+    reach_len = lengths[sk.index("r_lower_arm")] + lengths[sk.index("r_hand")]
+    az = -np.radians(rng.uniform(-25, 40, n))
+    el = np.radians(rng.uniform(-70, 50, n))
+    d = reach_len * rng.uniform(0.45, 0.95, n)
+    dirs = np.stack((np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)), axis=1)
+    return shoulder + d[:, None] * dirs, shoulder
+
+
+def bench_kernel(n: int, rng: np.random.Generator, repeats: int) -> float:
+    l1, l2 = 0.29, 0.27
+    a = rng.normal(size=(n, 3))
+    b0 = a + [0, 0, -l1]
+    c0 = b0 + [0, 0, -l2]
+    dirs = rng.normal(size=(n, 3))
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    target = a + rng.uniform(0.1, 0.55, n)[:, None] * dirs
+    pole = a + rng.normal(size=(n, 3))
+    flex = np.radians(150)
+
+    def run():
+        return solve_two_bone(a, b0, c0, target, pole, l1, l2, max_flexion=flex)
+
+    mid, tip, reached = run()
+    t = best_time(run, repeats)
+    err = np.linalg.norm(tip - target, axis=1)
+    bone = max(
+        np.abs(np.linalg.norm(mid - a, axis=1) - l1).max(),
+        np.abs(np.linalg.norm(tip - mid, axis=1) - l2).max(),
+    )
+    print(
+        f"kernel   solve_two_bone, {n} targets in one call: {t * 1e3:7.2f} ms = {t / n * 1e9:6.0f} ns/solve"
+    )
+    print(
+        f"         reached {reached.mean():.1%}; max |C-T| on reached {err[reached].max():.1e} m; "
+        f"bone lengths kept to {bone:.1e} m"
+    )
+    return t / n
+
+
+def bench_reach(n: int, rng: np.random.Generator, repeats: int) -> tuple[float, np.ndarray, np.ndarray]:
+    h = ms.humanoid()
+    motion = h.rest_motion(n)
+    targets, shoulder = arm_targets(h, n, rng)
+    limits = _default_limits(h) if _has_limits() else None
+    lim_arg = limits if limits is not None else False
+    reach(motion, "r_hand", targets, limits=lim_arg, model=h)  # warm caches
+    out = {}
+    for label, lim in (("with limits", lim_arg), ("no limits", False)):
+        if label == "with limits" and limits is None:
+            print("reach    (kinematics/limits.py not available: limits skipped)")
+            continue
+
+        def run(lim=lim):
+            return reach(motion, "r_hand", targets, limits=lim, model=h)
+
+        edited, reached = run()
+        t = best_time(run, repeats)
+        tip = edited.global_positions[:, h.skeleton.index("r_hand")]
+        err = np.linalg.norm(tip - targets, axis=1)
+        line = (
+            f"reach    humanoid r_hand, {n} frames, {label:11s}: {t * 1e3:7.2f} ms = "
+            f"{t / n * 1e9:6.0f} ns/solve; reached {reached.mean():.1%}, "
+            f"max |C-T| on reached {err[reached].max():.1e} m"
+        )
+        if label == "with limits":
+            line += f", max limit violation {limits.violations(edited).max():.1e} rad"
+        print(line)
+        if label == "with limits":
+            shoulder_q = edited.local_rotations[:, h.skeleton.index("r_upper_arm")]
+            t_check = best_time(lambda q=shoulder_q: limits["r_upper_arm"].violation(q), repeats)
+            print(
+                f"         of which the limits module's shoulder check alone (JointLimit.violation on {n} "
+                f"rotations, done once per reach): {t_check * 1e3:.2f} ms = {t_check / n * 1e9:.0f} ns/solve"
+            )
+        out[label] = t / n
+    return out.get("with limits", out["no limits"]), targets, shoulder
+
+
+def _has_limits() -> bool:
+    try:
+        import motionsphere.kinematics.limits  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def bench_ikpy(targets: np.ndarray, shoulder: np.ndarray, solves: int) -> float | None:
+    try:
+        from ikpy.chain import Chain
+        from ikpy.link import OriginLink, URDFLink
+    except ImportError:
+        print("ikpy     not installed (pip install ikpy): comparison skipped")
+        return None
+    h = ms.humanoid()
+    sk = h.skeleton
+    up, mid, end = EFFECTORS["r_hand"]
+    l1, l2 = sk.bone_lengths[sk.index(mid)], sk.bone_lengths[sk.index(end)]
+    chain = Chain(
+        [
+            OriginLink(),
+            URDFLink("shoulder_yaw", np.zeros(3), np.zeros(3), rotation=np.array([0.0, 0.0, 1.0])),
+            URDFLink("shoulder_pitch", np.zeros(3), np.zeros(3), rotation=np.array([0.0, 1.0, 0.0])),
+            URDFLink("elbow", np.array([0.0, 0.0, -l1]), np.zeros(3), rotation=np.array([0.0, 1.0, 0.0])),
+            URDFLink("wrist", np.array([0.0, 0.0, -l2]), np.zeros(3), joint_type="fixed"),
+        ],
+        active_links_mask=[False, True, True, True, False],
+    )
+    local = targets[:solves] - shoulder
+    errs = []
+    t0 = time.perf_counter()
+    for p in local:
+        q = chain.inverse_kinematics(p)
+        errs.append(np.linalg.norm(chain.forward_kinematics(q)[:3, 3] - p))
+    t = (time.perf_counter() - t0) / len(local)  # includes one FK per solve for the accuracy check
+    errs = np.array(errs)
+    print(
+        f"ikpy     3-DoF arm, {len(local)} solves: {t * 1e3:7.2f} ms/solve "
+        f"(extrapolated to {len(targets)}: {t * len(targets):.0f} s); median |C-T| {np.median(errs):.1e} m, "
+        f"p95 {np.percentile(errs, 95):.1e} m, {np.mean(errs > 1e-3):.0%} > 1 mm"
+    )
+    return t
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--n", type=int, default=10_000, help="targets per vectorised call")
+    parser.add_argument("--ikpy-solves", type=int, default=300, help="ikpy solves to time")
+    parser.add_argument("--repeats", type=int, default=7)
+    args = parser.parse_args()
+    rng = np.random.default_rng(0)
+    t_kernel = bench_kernel(args.n, rng, args.repeats)
+    t_reach, targets, shoulder = bench_reach(args.n, rng, args.repeats)
+    t_ikpy = bench_ikpy(targets, shoulder, args.ikpy_solves)
+    goal = 500e-9
+    print(
+        f"goal     ≤ 500 ns/solve: kernel {'met' if t_kernel <= goal else 'MISSED'}, "
+        f"full reach {'met' if t_reach <= goal else 'MISSED'}"
+    )
+    if t_ikpy is not None:
+        print(
+            f"ratio    ikpy / kernel = {t_ikpy / t_kernel:,.0f}x "
+            f"(goal ≥ 10,000x: {'met' if t_ikpy / t_kernel >= 1e4 else 'MISSED'}); "
+            f"ikpy / full reach = {t_ikpy / t_reach:,.0f}x ({'met' if t_ikpy / t_reach >= 1e4 else 'MISSED'})"
+        )
+
+
+if __name__ == "__main__":
+    main()
