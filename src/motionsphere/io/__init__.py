@@ -7,6 +7,7 @@ every other module takes and returns values.
 from __future__ import annotations
 
 import importlib
+import pkgutil
 from functools import cache
 from pathlib import Path
 from typing import Any
@@ -17,14 +18,22 @@ from .registry import Format, atomic_write, check_options
 
 __all__ = ["Format", "formats", "load", "save", "format_for"]
 
-#: Modules under motionsphere.io that define a module-level ``FORMAT``.
-_FORMAT_MODULES = ("bvh", "openia")
-
-
 @cache
 def formats() -> tuple[Format, ...]:
-    """Every registered format."""
-    return tuple(importlib.import_module(f"{__name__}.{m}").FORMAT for m in _FORMAT_MODULES)
+    """Every registered format: each module of this package that defines a ``FORMAT``.
+
+    Format modules import their optional dependencies (ufbx, pygltflib...) only when used, so
+    listing the formats never fails for a missing extra.
+    """
+    found = []
+    for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
+        if info.name.startswith("_") or info.name == "registry":
+            continue
+        module = importlib.import_module(f"{__name__}.{info.name}")
+        fmt = getattr(module, "FORMAT", None)
+        if isinstance(fmt, Format):
+            found.append(fmt)
+    return tuple(found)
 
 
 def _by_name(name: str) -> Format:
