@@ -1,0 +1,28 @@
+"""Shared test helpers: where the real data lives (next to the project, never inside it)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+#: ../shared/data seen from the project root (see its PROVENANCE.md).
+SHARED_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+
+
+def require_shared_data(*parts: str) -> Path:
+    """A path inside ``../shared/data``; fails the test (never skips it) when it is missing."""
+    path = SHARED_DATA.joinpath(*parts)
+    if not path.exists():
+        pytest.fail(
+            f"test data not found: {path}. These tests need the shared data folder ../shared/data next to "
+            "the project root (see ../shared/data/PROVENANCE.md); it is not part of the repository.",
+            pytrace=False,
+        )
+    return path
+
+
+@pytest.fixture
+def shared_data() -> Path:
+    """The ``../shared/data`` folder, checked to exist."""
+    return require_shared_data()
