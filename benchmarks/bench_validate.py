@@ -1,0 +1,111 @@
+"""Benchmark full-body Motion-Sphere validation of a long humanoid motion, against baselines timed
+in the same run.
+
+Run: ``.venv/bin/python benchmarks/bench_validate.py [--frames 10000] [--repeat 5] [--file PATH]``
+
+The motion is a real OpenIA unit motion (default ``right-arm/RHS_UM05.txt`` from
+``../shared/data/openia-unit-motions``), mapped onto the humanoid and tiled to ``--frames``
+frames. Cases:
+
+* ``validate(motion, checks=("sphere", "twist"))``: the Motion-Sphere proper (every bone's swing
+  point against its KCA, the shoulders' and hips' twist against their ranges);
+* each position check alone (ground, floating, skating, self/props contacts, bone lengths, jerk);
+* ``validate(motion)``: everything, on a fresh Motion (so its FK is included).
+
+Baselines: the motion's forward kinematics alone (a fresh Motion's ``global_positions``), and
+scipy's ``Rotation.from_quat(...).apply`` of the F × J rest axes (the swing points by scipy).
+The goal is full-body validation in at most 100 ms.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+import motionsphere as ms
+from motionsphere.sphere.trajectory import bone_axes
+from motionsphere.sphere.validate import CHECKS, validate
+
+GOAL_MS = 100.0
+SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+DEFAULT_FILE = SHARED / "openia-unit-motions" / "right-arm" / "RHS_UM05.txt"
+
+
+def best_of(fn: Callable[[], object], repeat: int) -> float:
+    """Best wall time [s] of ``repeat`` calls (after one warm-up call)."""
+    fn()
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def tiled(path: Path, frames: int) -> ms.Motion:
+    m = ms.to_humanoid(ms.load(path))
+    reps = -(-frames // m.num_frames)
+    rot = np.tile(np.asarray(m.local_rotations), (reps, 1, 1))[:frames]
+    root = np.tile(np.asarray(m.root_positions), (reps, 1))[:frames]
+    return m.replace(local_rotations=rot, root_positions=root)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--frames", type=int, default=10_000)
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--file", type=Path, default=DEFAULT_FILE)
+    args = ap.parse_args(argv)
+    if not args.file.exists():
+        print(f"data not found: {args.file} (see ../shared/data/PROVENANCE.md)", file=sys.stderr)
+        return 2
+
+    motion = tiled(args.file, args.frames)
+    model = ms.humanoid(height=motion.metadata["humanoid"]["height"])
+    _ = motion.global_positions  # FK cached on this instance for the per-check cases
+    n, j = motion.num_frames, motion.num_joints
+    rest, _ = bone_axes(model)
+    rest_all = np.broadcast_to(rest, (n, j, 3)).reshape(-1, 3)
+    quats = np.asarray(motion.local_rotations).reshape(-1, 4)
+
+    t_fk = best_of(lambda: motion.replace().global_positions, args.repeat)
+    t_scipy = best_of(lambda: Rotation.from_quat(quats, scalar_first=True).apply(rest_all), args.repeat)
+    t_sphere = best_of(lambda: validate(motion, checks=("sphere", "twist")), args.repeat)
+    per_check = {c: best_of(lambda c=c: validate(motion, checks=(c,)), args.repeat) for c in CHECKS}
+    t_full = best_of(lambda: validate(motion.replace()), args.repeat)
+    t_full_cached = best_of(lambda: validate(motion), args.repeat)
+    t_no_contacts = best_of(
+        lambda: validate(motion.replace(), checks=tuple(c for c in CHECKS if c not in ("self", "props"))),
+        args.repeat,
+    )
+
+    print(f"motion: {args.file.name} tiled to {n} frames × {j} segments ({n * j:,} bone samples)")
+    print(f"{'case':<44} {'ms':>9} {'× FK':>7} {'× scipy':>8}")
+
+    def row(label: str, t: float) -> None:
+        print(f"{label:<44} {1e3 * t:>9.2f} {t / t_fk:>7.2f} {t / t_scipy:>8.2f}")
+
+    row("baseline: forward kinematics (fresh Motion)", t_fk)
+    row("baseline: scipy Rotation.from_quat().apply", t_scipy)
+    row("validate sphere + twist", t_sphere)
+    for c, t in per_check.items():
+        row(f"  check {c!r} alone (FK cached)", t)
+    row("validate all checks, FK cached", t_full_cached)
+    row("validate all checks but self/props (with FK)", t_no_contacts)
+    row("validate all checks (fresh Motion, with FK)", t_full)
+    verdict = "met" if 1e3 * t_full <= GOAL_MS else "NOT met"
+    print(
+        f"goal: full-body validation <= {GOAL_MS:g} ms: {verdict} ({1e3 * t_full:.1f} ms; sphere + twist "
+        f"{1e3 * t_sphere:.1f} ms, {1e6 * t_sphere / (n * j):.3f} µs per bone sample)"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

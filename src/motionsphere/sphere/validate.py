@@ -1,0 +1,493 @@
+"""Computed Motion-Sphere validation: which bones leave their KCA, when, and by how much.
+
+The authors' validation is visual only (the user sees a trajectory enter the grey area). Here it is
+computed (MOTION_SPHERE.md §1.7, "recommended computed rule"), plus the position checks the
+paper names as its own limitation.
+
+Rotation checks, per bone (see :mod:`.trajectory` for the points and twists, :mod:`.regions` for
+the areas):
+
+``"sphere"``
+    A frame violates when its swing point's :meth:`Region.outside_angle` exceeds
+    ``tolerance_deg`` (strictly, plus the limits' 1e-9 rad round-off allowance). Violating frames
+    are kept only in runs of at least ``min_run`` consecutive frames (sensor noise).
+``"twist"``
+    For joints with a twist DoF (shoulders, hips): frames whose twist leaves the twist range by
+    more than ``tolerance_deg``, filtered by ``min_run`` likewise.
+``"locked_twist"`` (not in the default checks)
+    The same for joints whose twist the limits lock at 0 (elbows, knees, chest, hands, feet):
+    the twist these joints cannot make, e.g. the forearm pronation an IMU on the forearm
+    records. With it, a report with no violations at tolerance 0 is exactly "every frame within
+    the joint limits" (``JointLimits.violations == 0``).
+
+**Tolerance conventions.** ``max_excursion_deg`` and ``max_twist_excess_deg`` are the full angles
+outside the KCA / twist range over the violating frames, the tolerance *not* subtracted (a bone
+20° off its hinge reports 20° whatever the tolerance); 0 when no frame violates.
+``peak_outside_deg`` is the largest outside angle over all frames, violating or not.
+
+Position checks (:mod:`motionsphere.evaluate.metrics`, on the humanoid's capsules), with the
+pass/fail :data:`THRESHOLDS` (override with ``thresholds=``):
+
+``"ground"``   deepest penetration below z = 0 ≤ 1 cm;
+``"floating"`` no run of ≥ 0.25 s with the whole body > 5 cm above the ground;
+``"skating"``  skate ratio ≤ 0.1 (contact: foot ≤ 5 cm; skating: > 0.5 m/s in contact);
+``"self"``     no segment pair penetrating beyond its allowance by more than 5 mm;
+``"props"``    no segment inside a prop by more than 5 mm;
+``"bones"``    bone lengths constant (std/mean ≤ 1e-6);
+``"jerk"``     reported only (no threshold unless ``thresholds={"jerk_mps3": ...}``).
+
+``"self"`` and ``"props"`` call :func:`motionsphere.constraints.check_contacts`; if that module
+cannot be imported they are reported as not run (``report.skipped``) and do not fail the report.
+
+With ``calibration="first"`` or a frame number the trajectories are re-referenced (see
+:mod:`.trajectory`) but the KCA stays the anatomical one: this assumes the reference frame is the
+attention pose, as the OpenIA sensor calibration does.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import MotionValueError
+from ..evaluate import metrics
+from ..humanoid import Humanoid
+from ..motion import Motion
+from ..rotations import quat_apply, twist_angle
+from .regions import Region, regions_for
+from .trajectory import bone_axes, humanoid_motion, relative_rotations
+
+__all__ = ["CHECKS", "THRESHOLDS", "BoneReport", "ValidationReport", "validate"]
+
+#: The default checks, in report order.
+CHECKS: tuple[str, ...] = (
+    "sphere", "twist", "ground", "floating", "skating", "self", "props", "bones", "jerk"
+)  # fmt: skip
+_ALL_CHECKS = CHECKS + ("locked_twist",)
+_ROTATION_CHECKS = ("sphere", "twist", "locked_twist")
+
+#: Pass/fail thresholds of the position checks (see the module docstring).
+THRESHOLDS: Mapping[str, float | None] = MappingProxyType(
+    {
+        "ground_depth_m": 0.01,
+        "floating_height_m": 0.05,
+        "floating_min_s": 0.25,
+        "contact_height_m": 0.05,
+        "skate_speed_mps": 0.5,
+        "skate_ratio": 0.1,
+        "self_depth_m": 0.005,
+        "prop_depth_m": 0.005,
+        "bone_relative_std": 1e-6,
+        "jerk_mps3": None,
+    }
+)
+
+_ROUND_OFF = 1e-9  # rad, the joint limits' INSIDE_TOL
+
+
+def _ints(a: NDArray) -> list[int]:
+    return [int(x) for x in a]
+
+
+@dataclass(frozen=True, eq=False)
+class BoneReport:
+    """What one bone's trajectory does against its KCA.
+
+    Attributes
+    ----------
+    bone : str
+    kind : str
+        The region's kind (``"hinge"``, ``"cone"``, ...).
+    frames : ndarray of int, shape (N,)
+        Frames outside the KCA by more than the tolerance (in runs of ``>= min_run``).
+    runs : list of (int, int)
+        Those frames as half-open ``(start, stop)`` runs.
+    max_excursion_deg : float
+        Largest outside angle over ``frames`` [deg] (tolerance not subtracted); 0 if none.
+    first, last : int or None
+        First and last violating frame (sphere or twist).
+    twist_frames : ndarray of int, shape (M,)
+        Frames whose twist leaves the range by more than the tolerance (empty when not checked).
+    twist_runs : list of (int, int)
+    max_twist_excess_deg : float
+        Largest twist excess over ``twist_frames`` [deg]; 0 if none.
+    peak_outside_deg : float
+        Largest outside angle over all frames [deg].
+    twist_checked : bool
+        Whether the twist of this bone was checked.
+    outside_deg : ndarray, shape (F,)
+        Outside angle per frame [deg] (0 inside), for drawing.
+    twist_excess_deg : ndarray, shape (F,)
+        Twist excess per frame [deg] (0 inside or unchecked).
+    """
+
+    bone: str
+    kind: str
+    frames: NDArray[np.int64]
+    runs: list[tuple[int, int]]
+    max_excursion_deg: float
+    first: int | None
+    last: int | None
+    twist_frames: NDArray[np.int64]
+    twist_runs: list[tuple[int, int]] = field(default_factory=list)
+    max_twist_excess_deg: float = 0.0
+    peak_outside_deg: float = 0.0
+    twist_checked: bool = False
+    outside_deg: NDArray[np.float64] | None = None
+    twist_excess_deg: NDArray[np.float64] | None = None
+
+    @property
+    def ok(self) -> bool:
+        return self.frames.size == 0 and self.twist_frames.size == 0
+
+    def to_dict(self, *, per_frame: bool = False) -> dict[str, Any]:
+        d: dict[str, Any] = {
+            "bone": self.bone,
+            "kind": self.kind,
+            "ok": self.ok,
+            "frames": _ints(self.frames),
+            "runs": [list(r) for r in self.runs],
+            "max_excursion_deg": float(self.max_excursion_deg),
+            "first": self.first,
+            "last": self.last,
+            "twist_checked": self.twist_checked,
+            "twist_frames": _ints(self.twist_frames),
+            "twist_runs": [list(r) for r in self.twist_runs],
+            "max_twist_excess_deg": float(self.max_twist_excess_deg),
+            "peak_outside_deg": float(self.peak_outside_deg),
+        }
+        if per_frame:
+            d["outside_deg"] = [] if self.outside_deg is None else [float(x) for x in self.outside_deg]
+            tw = self.twist_excess_deg
+            d["twist_excess_deg"] = [] if tw is None else [float(x) for x in tw]
+        return d
+
+
+@dataclass(frozen=True, eq=False)
+class ValidationReport:
+    """The result of :func:`validate`.
+
+    Attributes
+    ----------
+    ok : bool
+        No bone violates and every position check passes.
+    bones : dict of str to BoneReport
+        Every segment, in skeleton order.
+    position : dict of str to dict
+        Each position check's figures (JSON-ready), with an ``"ok"`` entry.
+    num_frames, fps : int, float
+    options : dict
+        The options the report was made with (tolerance, min_run, calibration, mode, checks).
+    skipped : dict of str to str
+        Checks that could not run, and why.
+    """
+
+    ok: bool
+    bones: dict[str, BoneReport]
+    position: dict[str, dict[str, Any]]
+    num_frames: int
+    fps: float
+    options: dict[str, Any]
+    skipped: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def violations(self) -> list[str]:
+        """The bones that leave their KCA or twist range."""
+        return [b for b, r in self.bones.items() if not r.ok]
+
+    @property
+    def failed_checks(self) -> list[str]:
+        """The position checks that fail."""
+        return [k for k, v in self.position.items() if not v.get("ok", True)]
+
+    def to_dict(self, *, per_frame: bool = False) -> dict[str, Any]:
+        """JSON-ready form (``per_frame=True`` adds each bone's per-frame angles)."""
+        return {
+            "ok": self.ok,
+            "num_frames": self.num_frames,
+            "fps": self.fps,
+            "options": dict(self.options),
+            "violations": self.violations,
+            "failed_checks": self.failed_checks,
+            "bones": {b: r.to_dict(per_frame=per_frame) for b, r in self.bones.items()},
+            "position": {k: dict(v) for k, v in self.position.items()},
+            "skipped": dict(self.skipped),
+        }
+
+    def __str__(self) -> str:
+        o = self.options
+        verdict = "OK" if self.ok else "FAILED"
+        lines = [
+            f"Motion-Sphere validation: {self.num_frames} frames at {self.fps:g} Hz, tolerance "
+            f"{o['tolerance_deg']:g}°, min run {o['min_run']}, calibration {o['calibration']}, mode "
+            f"{o['mode']}: {verdict}",
+            f"{'bone':<12} {'kind':<7} {'frames':>6} {'runs':>5} {'first':>6} {'last':>6} {'max °':>7} "
+            f"{'twist fr':>8} {'twist °':>8}",
+        ]
+        for b, r in self.bones.items():
+            if r.twist_checked:
+                tw = f"{r.twist_frames.size:>8} {r.max_twist_excess_deg:>8.1f}"
+            else:
+                tw = f"{'-':>8} {'-':>8}"
+            first = "-" if r.first is None else str(r.first)
+            last = "-" if r.last is None else str(r.last)
+            lines.append(
+                f"{b:<12} {r.kind:<7} {r.frames.size:>6} {len(r.runs):>5} {first:>6} {last:>6} "
+                f"{r.max_excursion_deg:>7.1f} {tw}"
+            )
+        if self.position:
+            lines.append("position checks:")
+            for k, v in self.position.items():
+                lines.append(f"  {k:<9} {'ok' if v.get('ok', True) else 'FAILED':<6} {_summary(k, v)}")
+        for k, why in self.skipped.items():
+            lines.append(f"  {k:<9} not run: {why}")
+        return "\n".join(lines)
+
+
+def _summary(check: str, v: Mapping[str, Any]) -> str:
+    if check == "ground":
+        return f"max depth {100 * v['max_depth_m']:.1f} cm, {100 * v['fraction_frames']:.0f}% of frames"
+    if check == "floating":
+        return f"{v['frames']} frames in {len(v['runs'])} run(s) > {100 * v['height_m']:.0f} cm above ground"
+    if check == "skating":
+        return (
+            f"skate ratio {v['skate_ratio']:.2f}, mean contact speed {v['mean_contact_speed_mps']:.3f} m/s "
+            f"({v['contact_steps']} contact steps)"
+        )
+    if check in ("self", "props"):
+        return f"max depth {100 * v['max_depth_m']:.1f} cm, {100 * v['fraction_frames']:.0f}% of frames"
+    if check == "bones":
+        return f"max std/mean {v['max_relative_std']:.2g}"
+    if check == "jerk":
+        return f"mean {v['mean_mps3']:.4g} m/s³, max {v['max_mps3']:.4g} m/s³"
+    return ""
+
+
+# --- the rotation checks ----------------------------------------------------------------------------
+
+
+def _bone_report(
+    region: Region,
+    outside: NDArray[np.float64],
+    twist_excess: NDArray[np.float64] | None,
+    tol: float,
+    min_run: int,
+    check_sphere: bool,
+) -> BoneReport:
+    n = outside.shape[0]
+    if check_sphere:
+        mask, runs = metrics.runs_of(outside > tol + _ROUND_OFF, min_run)
+    else:
+        mask, runs = np.zeros(n, dtype=bool), []
+    frames = np.flatnonzero(mask)
+    if twist_excess is not None:
+        tmask, truns = metrics.runs_of(twist_excess > tol + _ROUND_OFF, min_run)
+    else:
+        tmask, truns = np.zeros(n, dtype=bool), []
+    tframes = np.flatnonzero(tmask)
+    anyv = mask | tmask
+    return BoneReport(
+        bone=region.bone,
+        kind=region.kind,
+        frames=frames,
+        runs=runs,
+        max_excursion_deg=float(np.degrees(outside[mask].max())) if frames.size else 0.0,
+        first=int(np.argmax(anyv)) if anyv.any() else None,
+        last=int(n - 1 - np.argmax(anyv[::-1])) if anyv.any() else None,
+        twist_frames=tframes,
+        twist_runs=truns,
+        max_twist_excess_deg=float(np.degrees(twist_excess[tmask].max())) if tframes.size else 0.0,
+        peak_outside_deg=float(np.degrees(outside.max())) if n else 0.0,
+        twist_checked=twist_excess is not None,
+        outside_deg=np.degrees(outside),
+        twist_excess_deg=np.zeros(n) if twist_excess is None else np.degrees(twist_excess),
+    )
+
+
+def rotation_reports(
+    motion: Motion,
+    model: Humanoid,
+    regions: Mapping[str, Region],
+    *,
+    tolerance: float,
+    min_run: int,
+    calibration: Any,
+    checks: Iterable[str],
+) -> dict[str, BoneReport]:
+    """Per-bone sphere and twist reports of a motion already on ``model`` (tolerance [rad])."""
+    checks = set(checks)
+    r, _ = relative_rotations(motion, calibration)
+    rest, taxis = bone_axes(model)
+    names = model.skeleton.names
+    p = quat_apply(r, rest[None]) if "sphere" in checks else None
+    twist_of = {}
+    for j, name in enumerate(names):
+        reg = regions[name]
+        if ("twist" in checks and reg.has_twist_dof) or (
+            "locked_twist" in checks and not reg.has_twist_dof and reg.twist_bounds is not None
+        ):
+            twist_of[j] = reg
+    cols = sorted(twist_of)
+    tw = twist_angle(r[:, cols], taxis[cols][None]) if cols else None
+    n = r.shape[0]
+    out = {}
+    for j, name in enumerate(names):
+        reg = regions[name]
+        outside = reg._outside(p[:, j]) if p is not None else np.zeros(n)
+        excess = reg.twist_excess(tw[:, cols.index(j)]) if j in twist_of else None
+        out[name] = _bone_report(reg, outside, excess, tolerance, min_run, p is not None)
+    return out
+
+
+# --- the position checks ------------------------------------------------------------------------------
+
+
+def _contacts(motion: Motion, props: tuple, model: Humanoid) -> Any:
+    try:
+        from ..constraints import check_contacts
+    except ImportError:
+        from ..constraints.contacts import check_contacts  # the package may not export it yet
+    return check_contacts(motion, props, model=model)
+
+
+def position_reports(
+    motion: Motion, model: Humanoid, checks: Iterable[str], props: tuple, thresholds: Mapping[str, Any]
+) -> tuple[dict[str, dict[str, Any]], dict[str, str]]:
+    """The position checks asked for, and the ones that could not run."""
+    checks = tuple(checks)
+    th = thresholds
+    out: dict[str, dict[str, Any]] = {}
+    skipped: dict[str, str] = {}
+    low = metrics.lowest_points(motion, model) if "ground" in checks or "floating" in checks else None
+    if "ground" in checks:
+        g = metrics.ground_penetration(motion, model, lowest=low)
+        out["ground"] = {"ok": g["max_depth_m"] <= th["ground_depth_m"], **g}
+    if "floating" in checks:
+        f = metrics.floating(
+            motion, model, height=th["floating_height_m"], min_duration=th["floating_min_s"], lowest=low
+        )
+        out["floating"] = {"ok": not f["runs"], **f}
+    if "skating" in checks:
+        s = metrics.foot_skating(
+            motion, model, contact_height=th["contact_height_m"], speed_threshold=th["skate_speed_mps"]
+        )
+        out["skating"] = {"ok": s["skate_ratio"] <= th["skate_ratio"], **s}
+    if "self" in checks or "props" in checks:
+        try:
+            report = _contacts(motion, props, model)
+        except ImportError as e:
+            for k in ("self", "props"):
+                if k in checks:
+                    skipped[k] = f"motionsphere.constraints.check_contacts is not available ({e})"
+        else:
+            if "self" in checks:
+                out["self"] = metrics.self_penetration(report, float(th["self_depth_m"]))
+            if "props" in checks:
+                out["props"] = metrics.prop_penetration(report, float(th["prop_depth_m"]))
+    if "bones" in checks:
+        b = metrics.bone_length_variation(motion)
+        out["bones"] = {"ok": b["max_relative_std"] <= th["bone_relative_std"], **b}
+    if "jerk" in checks:
+        j = metrics.jerk(motion)
+        limit = th.get("jerk_mps3")
+        out["jerk"] = {"ok": limit is None or j["mean_mps3"] <= float(limit), "threshold_mps3": limit, **j}
+    return {k: out[k] for k in CHECKS if k in out}, skipped
+
+
+# --- the entry point ----------------------------------------------------------------------------------
+
+
+def _check_options(tolerance_deg: Any, min_run: Any, checks: Any, thresholds: Any) -> tuple:
+    try:
+        tol = float(tolerance_deg)
+    except (TypeError, ValueError):
+        raise MotionValueError(f"tolerance_deg must be an angle [deg], got {tolerance_deg!r}") from None
+    if not (np.isfinite(tol) and 0.0 <= tol < 180.0):
+        raise MotionValueError(f"tolerance_deg must be in [0, 180) degrees, got {tolerance_deg!r}")
+    if isinstance(min_run, bool) or not isinstance(min_run, int | np.integer) or min_run < 1:
+        raise MotionValueError(f"min_run must be an integer >= 1 (frames), got {min_run!r}")
+    if isinstance(checks, str):
+        checks = (checks,)
+    checks = tuple(checks)
+    unknown = [c for c in checks if c not in _ALL_CHECKS]
+    if unknown:
+        raise MotionValueError(f"unknown check {unknown[0]!r}; valid: {', '.join(_ALL_CHECKS)}")
+    th = dict(THRESHOLDS)
+    if thresholds:
+        bad = [k for k in thresholds if k not in THRESHOLDS]
+        if bad:
+            raise MotionValueError(f"unknown threshold {bad[0]!r}; valid: {', '.join(THRESHOLDS)}")
+        th.update(thresholds)
+    return math.radians(tol), tol, int(min_run), checks, th
+
+
+def validate(
+    motion: Motion,
+    *,
+    tolerance_deg: float = 2.0,
+    min_run: int = 1,
+    calibration: str | int = "rest",
+    mode: str = "limits",
+    props: Iterable[Any] = (),
+    model: Humanoid | None = None,
+    checks: Iterable[str] = CHECKS,
+    thresholds: Mapping[str, float | None] | None = None,
+) -> ValidationReport:
+    """Validate a motion on the Motion-Sphere (joint areas) and by position (ground, contacts...).
+
+    Parameters
+    ----------
+    motion : Motion
+        On the humanoid (``motionsphere.to_humanoid`` first; the OpenIA 10-bone skeleton is mapped
+        here).
+    tolerance_deg : float
+        Angles outside the KCA / twist range up to this [deg] are not violations (2°: one OpenIA
+        grid cell).
+    min_run : int
+        Violating frames count only in runs of at least this many consecutive frames.
+    calibration : {"rest", "first"} or int
+        Reference pose of the trajectories (see :mod:`.trajectory`).
+    mode : {"limits", "legacy"}
+        The KCA: the humanoid's joint limits, or the authors' forearm/shank lunes.
+    props : iterable of props
+        For the ``"props"`` check (``motionsphere.constraints``).
+    model : Humanoid, optional
+        The humanoid the motion is on; default from its metadata.
+    checks : iterable of str
+        A subset of :data:`CHECKS`, plus ``"locked_twist"`` (see the module docstring).
+    thresholds : mapping, optional
+        Overrides of :data:`THRESHOLDS`.
+
+    Returns
+    -------
+    ValidationReport
+
+    Raises
+    ------
+    MotionValueError
+        For a motion not on the humanoid, or bad options.
+    """
+    tol, tol_deg, min_run, checks, th = _check_options(tolerance_deg, min_run, checks, thresholds)
+    motion, model = humanoid_motion(motion, model)
+    regions = regions_for(model, mode=mode)
+    bones = rotation_reports(
+        motion, model, regions, tolerance=tol, min_run=min_run, calibration=calibration, checks=checks
+    )
+    position, skipped = position_reports(motion, model, checks, tuple(props), th)
+    ok = all(r.ok for r in bones.values()) and all(v.get("ok", True) for v in position.values())
+    options = {
+        "tolerance_deg": tol_deg,
+        "min_run": min_run,
+        "calibration": calibration if isinstance(calibration, str) else int(calibration),
+        "mode": mode,
+        "checks": list(checks),
+        "thresholds": dict(th),
+        "source": str(motion.metadata.get("source") or motion.metadata.get("path") or "") or None,
+    }
+    return ValidationReport(ok, bones, position, motion.num_frames, float(motion.fps), options, skipped)
