@@ -117,3 +117,19 @@ def test_bad_inputs_give_one_line_and_exit_2(tmp_path: Path):
     junk = tmp_path / "junk.bvh"
     junk.write_bytes(os.urandom(2000))
     assert_user_error(run("info", str(junk)), str(junk))
+
+
+def test_validate_and_repair_exit_codes(tmp_path: Path):
+    unit = DATA / "openia-unit-motions" / "right-arm" / "RHS_UM05.txt"
+    r = run("validate", str(unit), "--json")
+    assert r.returncode == 1, r.stderr  # the sensed forearm leaves its hinge: a violation
+    report = json.loads(r.stdout)
+    assert report["ok"] is False and report["bones"]["r_lower_arm"]["frames"]
+    out = tmp_path / "fixed.bvh"
+    r = run("repair", str(unit), "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    assert "after: OK" in r.stdout and out.exists()
+    r = run("validate", str(out), "--json")
+    fixed = json.loads(r.stdout)
+    assert all(not b["frames"] for b in fixed["bones"].values())
+    assert_user_error(run("validate", str(tmp_path / "none.bvh")), "no such file")

@@ -22,6 +22,7 @@ from .kinematics.limits import JointLimit, JointLimits
 from .kinematics.retarget import to_humanoid
 from .motion import Motion
 from .skeleton import Skeleton
+from .sphere import RepairReport, ValidationReport, repair, trajectories, validate
 
 __version__ = "0.1.0"
 
@@ -35,6 +36,8 @@ __all__ = [
     "JointLimit",
     "JointLimits",
     "JointSpec",
+    "RepairReport",
+    "ValidationReport",
     "Motion",
     "MotionError",
     "MotionValueError",
@@ -50,8 +53,11 @@ __all__ = [
     "load",
     "pin",
     "reach",
+    "repair",
     "rotate_joint",
     "save",
     "set_dofs",
     "to_humanoid",
+    "trajectories",
+    "validate",
 ]

@@ -105,6 +105,49 @@ def convert(
     typer.echo(f"wrote {path} ({motion.num_frames} frames, {motion.num_joints} joints, {motion.fps:g} Hz)")
 
 
+def _humanoid_motion(file: Path, option: list[str] | None):
+    from . import load, to_humanoid
+
+    return to_humanoid(load(file, **_parse_options(option)))
+
+
+@app.command()
+def validate(
+    file: Annotated[Path, typer.Argument(help="A motion file (mapped onto the humanoid first).")],
+    as_json: Annotated[bool, typer.Option("--json", help="Print the report as JSON.")] = False,
+    tolerance: Annotated[float, typer.Option(help="Allowed excursion outside a joint's area [deg].")] = 2.0,
+    min_run: Annotated[int, typer.Option(help="Ignore violations shorter than this many frames.")] = 1,
+    option: OptionList = None,
+) -> None:
+    """Validate a motion on the Motion-Sphere and by position; exit code 1 when it violates."""
+    from .sphere import validate as run
+
+    report = run(_humanoid_motion(file, option), tolerance_deg=tolerance, min_run=min_run)
+    typer.echo(json.dumps(report.to_dict(), indent=2) if as_json else str(report))
+    if not report.ok:
+        raise typer.Exit(1)
+
+
+@app.command()
+def repair(
+    file: Annotated[Path, typer.Argument(help="A motion file (mapped onto the humanoid first).")],
+    out: Annotated[Path, typer.Option("--out", "-o", help="File to write the repaired motion to.")],
+    tolerance: Annotated[float, typer.Option(help="Excursion left alone [deg].")] = 0.0,
+    falloff: Annotated[int, typer.Option(help="Frames over which each correction fades in and out.")] = 8,
+    overwrite: Annotated[bool, typer.Option(help="Replace OUT if it exists.")] = False,
+    option: OptionList = None,
+) -> None:
+    """Bring every frame back inside its joint areas with the smallest smooth change."""
+    from . import save
+    from .sphere import repair as run
+
+    fixed, report = run(_humanoid_motion(file, option), tolerance_deg=tolerance, falloff_frames=falloff)
+    path = save(fixed, out, overwrite=overwrite)
+    typer.echo(f"{report}\nwrote {path}")
+    if not report.ok:
+        raise typer.Exit(1)
+
+
 @app.command()
 def demo(
     out: Annotated[Path, typer.Option(help="Folder to write into (created if needed).")] = Path(
