@@ -22,7 +22,7 @@ none loops over frames in Python.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
@@ -842,6 +842,18 @@ def _check_weight(weight: Any) -> float:
     return w
 
 
+def _as_props(props: Any) -> tuple[Any, ...]:
+    """``props`` as a tuple (one prop, or its dict, becomes a 1-tuple); validated by constraints/."""
+    if props is None:
+        return ()
+    if hasattr(props, "kind") or isinstance(props, Mapping):
+        return (props,)
+    try:
+        return tuple(props)
+    except TypeError:
+        raise MotionValueError(f"props must be a sequence of props, got {type(props).__name__}") from None
+
+
 def _check_tol(tol: Any) -> float:
     t = float(tol)
     if not (np.isfinite(t) and t > 0):
@@ -875,6 +887,7 @@ def reach(
     limits: Any = None,
     model: Humanoid | None = None,
     tol: float = 1e-6,
+    props: Iterable[Any] = (),
 ) -> tuple[Motion, NDArray[np.bool_]]:
     """Move a hand or foot to target positions by analytical two-bone IK, frame by frame.
 
@@ -921,6 +934,12 @@ def reach(
         ``motion.metadata["humanoid"]`` (variant and height), else the default male 1.75 m.
     tol : float
         Distance [m] under which a target counts as reached.
+    props : iterable of Sphere, Bar, Box, Ground, optional
+        External props (``motionsphere.constraints``). When given, the reach runs under the
+        constraints (:func:`motionsphere.constraints.reach_constrained`): the effector travels
+        the straight line toward its target and stops where a segment first touches a prop, another
+        segment (beyond the allowance matrix) or the ground. A reach into a target sphere ends with
+        the hand on the sphere's surface.
 
     Returns
     -------
@@ -930,6 +949,8 @@ def reach(
         Per selected frame: the effector is within ``tol`` of the (weighted) target after the
         limits were enforced. Where not, the pose is the closest valid alternative: the target's
         direction at the nearest reachable distance, then the nearest allowed shoulder/hip.
+        With ``props``: reached unhindered, or stopped *in contact* with a prop that contains the
+        target (a stop on a bar in the way, on the body or on the ground is not reached).
 
     Raises
     ------
@@ -938,6 +959,15 @@ def reach(
     InvalidJointName
         An unknown effector (the message lists the valid ones).
     """
+    props = _as_props(props)
+    if props:  # constraints/ builds on this module: imported here, when used
+        from ..constraints.stops import reach_constrained
+
+        out, hit, _ = reach_constrained(
+            motion, effector, targets, frames=frames, props=props, model=model, pole=pole,
+            keep_end_orientation=keep_end_orientation, soft=soft, weight=weight, limits=limits, tol=tol,
+        )  # fmt: skip
+        return out, hit
     _check_humanoid(motion)
     model = _resolve_model(motion, model)
     ch = _chain(motion, model, effector)
@@ -972,6 +1002,7 @@ def pin(
     limits: Any = None,
     model: Humanoid | None = None,
     tol: float = 1e-6,
+    props: Iterable[Any] = (),
 ) -> tuple[Motion, NDArray[np.bool_]]:
     """Keep hands/feet where they were after an edit of the pelvis or upper body.
 
@@ -1002,6 +1033,12 @@ def pin(
         Soft IK (off by default: pinned contacts must be exact).
     limits, model, tol
         As in :func:`reach`.
+    props : iterable of Sphere, Bar, Box, Ground, optional
+        When given, the pin runs under the constraints
+        (:func:`motionsphere.constraints.pin_constrained`, needs ``reference``): the change from
+        ``reference`` to ``edited`` is applied only as far as no foot goes below the ground, no
+        segment enters a prop and no two segments cross — a pelvis drop in fixed-foot mode stops
+        where a foot would be pushed under the ground.
 
     Returns
     -------
@@ -1009,6 +1046,15 @@ def pin(
     reached : ndarray of bool, shape (n, len(effectors))
         Per selected frame and effector (columns in the order of ``effectors``).
     """
+    props = _as_props(props)
+    if props:
+        from ..constraints.plants import pin_constrained
+
+        out, hit, _ = pin_constrained(
+            edited, reference, effectors, props=props, model=model, frames=frames, positions=positions,
+            keep_end_orientation=keep_end_orientation, pole=pole, soft=soft, limits=limits, tol=tol,
+        )  # fmt: skip
+        return out, hit
     _check_humanoid(edited)
     model = _resolve_model(edited, model)
     if isinstance(effectors, str):
@@ -1062,6 +1108,9 @@ def pin(
 def fixed_feet(edited: Motion, reference: Motion, **options: Any) -> tuple[Motion, NDArray[np.bool_]]:
     """Fixed-foot mode: :func:`pin` both feet of ``edited`` where they are in ``reference``.
 
-    Returns the motion and ``reached`` of shape (n, 2) (columns ``r_foot``, ``l_foot``).
+    Pass ``props=[Ground()]`` (``motionsphere.constraints.Ground``) to keep the feet on the ground:
+    the change from ``reference`` to ``edited`` (a pelvis drop...) then stops where a foot would be
+    pushed below it. Returns the motion and ``reached`` of shape (n, 2) (columns ``r_foot``,
+    ``l_foot``).
     """
     return pin(edited, reference, ("r_foot", "l_foot"), **options)

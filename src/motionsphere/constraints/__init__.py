@@ -1,0 +1,54 @@
+"""Constraints: collision geometry, self-contact, ground, props, and edits that stop at contact.
+
+* :mod:`.geometry` — closed-form distances (segment–segment, point–segment, segment–box, ground).
+* :mod:`.props` — :class:`Sphere`, :class:`Bar`, :class:`Box`, :class:`Ground`; ``to_dict`` /
+  :func:`prop_from_dict`.
+* :mod:`.body` — the humanoid's capsules in the world, hand and sole boxes, the :class:`Allowance`
+  matrix of pairs that touch at rest.
+* :mod:`.contacts` — :func:`check_contacts` → :class:`ContactReport` (all frames × pairs at once).
+* :mod:`.stops` — :func:`constrained` and the constrained FK, IK and displacement edits.
+* :mod:`.plants` — fixed-foot mode under the constraints (:func:`pin_constrained`),
+  :func:`detect_plants`, :func:`lock_plants`.
+"""
+
+from .body import Allowance, BodyGeometry, body_boxes
+from .contacts import CollisionScene, ContactReport, check_contacts
+from .geometry import point_segment, segment_box, segment_plane_z, segment_segment
+from .plants import blend_motions, detect_plants, lock_plants, pin_constrained
+from .props import PROP_KINDS, Bar, Box, Ground, Prop, Sphere, prop_from_dict
+from .stops import (
+    StopReport,
+    constrained,
+    displace_constrained,
+    reach_constrained,
+    rotate_joint_constrained,
+)
+
+__all__ = [
+    "PROP_KINDS",
+    "Allowance",
+    "Bar",
+    "BodyGeometry",
+    "Box",
+    "CollisionScene",
+    "ContactReport",
+    "Ground",
+    "Prop",
+    "Sphere",
+    "StopReport",
+    "blend_motions",
+    "body_boxes",
+    "check_contacts",
+    "constrained",
+    "detect_plants",
+    "displace_constrained",
+    "lock_plants",
+    "pin_constrained",
+    "point_segment",
+    "prop_from_dict",
+    "reach_constrained",
+    "rotate_joint_constrained",
+    "segment_box",
+    "segment_plane_z",
+    "segment_segment",
+]

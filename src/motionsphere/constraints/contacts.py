@@ -1,0 +1,448 @@
+"""Contact checks over a whole motion: self-penetration, props, ground — all frames × pairs at once.
+
+:func:`check_contacts` places the humanoid's capsules in the world for every frame and measures, in
+closed form (:mod:`.geometry`):
+
+* every checked segment pair (all pairs whose :class:`~.body.Allowance` is finite: 78 of the 91 for
+  14 segments) — signed gap between the capsules and the penetration depth *beyond the allowance*;
+* every segment against every prop (sphere: point–segment; bar: segment–segment; box: exact
+  segment–box signed distance; ground: lowest capsule point);
+* every segment against the ground (the :class:`~.props.Ground` among the props, else ``z = 0``).
+
+Signed gaps are surface-to-surface distances [m]: positive = apart, negative = overlapping.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import InvalidJointName, MotionValueError
+from ..humanoid import Humanoid
+from ..motion import Motion
+from .body import Allowance, BodyGeometry, resolve_model
+from .geometry import closest_parameters, point_segment, segment_box, segment_segment
+from .props import Bar, Box, Ground, Prop, Sphere, check_props
+
+__all__ = ["MIN_DEPTH", "CollisionScene", "ContactReport", "check_contacts", "frame_runs"]
+
+Array = NDArray[np.float64]
+_FEET = ("r_foot", "l_foot")
+
+#: Depth [m] below which a penetration is rounding, not reported (a foot resting on the ground at
+#: rest is at 1e-17 m; constrained edits stop within 1e-9 m of contact).
+MIN_DEPTH = 1e-6
+
+
+def frame_runs(mask: NDArray[np.bool_]) -> list[list[int]]:
+    """Runs of True in a (F,) mask as inclusive ``[first, last]`` frame pairs."""
+    m = np.asarray(mask, dtype=bool).astype(np.int8)
+    edges = np.diff(np.concatenate(([0], m, [0])))
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+    return [[int(a), int(b)] for a, b in zip(starts, ends, strict=True)]
+
+
+#: Frames per block of the self-collision kernel: its temporaries stay in the CPU cache.
+_BLOCK = 128
+
+
+def _self_block(x0: Array, d: Array, radius: Array, ia: NDArray[np.int64], ib: NDArray[np.int64]):
+    """The kernel on one block, component- and segment-major: ``x0, d`` (3, S, n) → (P, n) arrays."""
+    len2 = d[0] * d[0]
+    len2 += d[1] * d[1]
+    len2 += d[2] * d[2]
+    da, db = d[:, ia], d[:, ib]
+    r = x0[:, ia]
+    r -= x0[:, ib]
+
+    def dot(u: Array, v: Array) -> Array:
+        out = u[0] * v[0]
+        out += u[1] * v[1]
+        out += u[2] * v[2]
+        return out
+
+    s, t = closest_parameters(len2[ia], dot(da, db), dot(da, r), len2[ib], dot(db, r))
+    r += s * da
+    r -= t * db
+    gap = np.sqrt(dot(r, r))
+    gap -= (radius[ia] + radius[ib])[:, None]
+    return gap, s, t
+
+
+def self_gaps(
+    p0: Array, p1: Array, radius: Array, ia: NDArray[np.int64], ib: NDArray[np.int64]
+) -> tuple[Array, Array, Array]:
+    """Signed capsule gaps (F, P) [m] and closest-point parameters ``s, t`` (F, P) of segment pairs.
+
+    Parameters
+    ----------
+    p0, p1 : ndarray, shape (F, S, 3)
+        Capsule axis ends [m].
+    radius : ndarray, shape (S,) [m]
+    ia, ib : ndarray of int, shape (P,)
+        The pairs ``(ia[k], ib[k])``.
+
+    Notes
+    -----
+    Ericson's closest points (:func:`.geometry.closest_parameters`) on all pairs × frames at once,
+    in blocks of :data:`_BLOCK` frames, with component- and segment-major arrays (gathering the
+    pairs copies contiguous rows) and per-segment dot products computed once: a few dozen array
+    operations per block whose temporaries fit in the cache.
+    """
+    n = p0.shape[0]
+    gap, s, t = (np.empty((n, ia.size)) for _ in range(3))
+    x0_all = np.ascontiguousarray(np.moveaxis(p0, 0, -1).transpose(1, 0, 2))  # (3, S, F)
+    d_all = np.ascontiguousarray(np.moveaxis(p1, 0, -1).transpose(1, 0, 2))
+    d_all -= x0_all
+    for i in range(0, n, _BLOCK):
+        g, sb, tb = _self_block(x0_all[:, :, i : i + _BLOCK], d_all[:, :, i : i + _BLOCK], radius, ia, ib)
+        gap[i : i + _BLOCK] = g.T
+        s[i : i + _BLOCK] = sb.T
+        t[i : i + _BLOCK] = tb.T
+    return gap, s, t
+
+
+def prop_gaps(prop: Prop, p0: Array, p1: Array, radius: Array) -> Array:
+    """Signed gaps (F, S) [m] between every capsule and one prop."""
+    if isinstance(prop, Sphere):
+        d, _, _ = point_segment(np.asarray(prop.center), p0, p1)
+        return d - prop.radius - radius
+    if isinstance(prop, Bar):
+        d = segment_segment(p0, p1, np.asarray(prop.start), np.asarray(prop.end)).distance
+        return d - prop.radius - radius
+    if isinstance(prop, Box):
+        signed, _, _ = segment_box(
+            p0, p1, np.asarray(prop.center), np.asarray(prop.rotation_wxyz), np.asarray(prop.half_extents)
+        )
+        return signed - radius
+    if isinstance(prop, Ground):
+        return np.minimum(p0[..., 2], p1[..., 2]) - radius - prop.height
+    raise MotionValueError(f"not a prop: {prop!r}")  # pragma: no cover - check_props filters
+
+
+@dataclass(frozen=True, eq=False)
+class CollisionScene:
+    """What to check a motion against: the body, its allowance matrix, the props and the ground.
+
+    Build with :meth:`build`; :meth:`measure` is the vectorised kernel behind :func:`check_contacts`
+    and the constraint-aware edits.
+    """
+
+    body: BodyGeometry
+    allowance: Allowance
+    props: tuple[Prop, ...]
+    ground: Ground
+
+    @classmethod
+    def build(
+        cls,
+        motion: Motion,
+        props: Iterable[Any] = (),
+        *,
+        model: Humanoid | None = None,
+        allowance: Allowance | Mapping[tuple[str, str], float | None] | None = None,
+    ) -> CollisionScene:
+        model = resolve_model(motion, model)
+        body = BodyGeometry.from_humanoid(model)
+        if allowance is None or isinstance(allowance, Mapping):
+            allowance = Allowance.from_rest(model, overrides=allowance or None)
+        elif not isinstance(allowance, Allowance):
+            raise MotionValueError(
+                f"allowance must be an Allowance or a mapping, got {type(allowance).__name__}"
+            )
+        if allowance.segments != body.segments:
+            raise MotionValueError("the allowance matrix is for other segments than the motion's")
+        props = check_props(props)
+        ground = next((p for p in props if isinstance(p, Ground)), Ground())
+        return cls(body, allowance, props, ground)
+
+    @property
+    def pair_names(self) -> tuple[tuple[str, str], ...]:
+        ia, ib = self.allowance.checked
+        return tuple((self.body.segments[i], self.body.segments[j]) for i, j in zip(ia, ib, strict=True))
+
+    def measure(self, motion: Motion, *, self_collision: bool = True) -> dict[str, Any]:
+        """Signed gaps of ``motion``: ``self`` (F, P), ``s``/``t`` (F, P), ``props`` {id: (F, S)},
+        ``ground`` (F, S), and the capsule ends ``p0``/``p1`` (F, S, 3)."""
+        p0, p1 = self.body.capsules(motion)
+        r = self.body.radius
+        ia, ib = self.allowance.checked
+        out: dict[str, Any] = {"p0": p0, "p1": p1}
+        if self_collision and ia.size:
+            out["self"], out["s"], out["t"] = self_gaps(p0, p1, r, ia, ib)
+        else:
+            shape = (motion.num_frames, ia.size)
+            out["self"], out["s"], out["t"] = np.full(shape, np.inf), np.zeros(shape), np.zeros(shape)
+        out["props"] = {p.id: prop_gaps(p, p0, p1, r) for p in self.props}
+        out["ground"] = prop_gaps(self.ground, p0, p1, r)
+        return out
+
+    def self_depth(self, gap: Array) -> Array:
+        """Penetration depth beyond the allowance (F, P) [m] from signed gaps."""
+        ia, ib = self.allowance.checked
+        return np.maximum(-gap - self.allowance.matrix[ia, ib], 0.0)
+
+
+@dataclass(frozen=True, eq=False)
+class ContactReport:
+    """Contacts of a motion, per frame. Depths are ≥ 0 [m]; 0 = none.
+
+    Attributes
+    ----------
+    segments : tuple of str, length S
+    pairs : tuple of (str, str), length P
+        The checked segment pairs (parent–child pairs and other excluded pairs are not in it).
+    self_gap : ndarray, shape (F, P)
+        Signed gap between the two capsules [m] (negative = overlap).
+    self_depth : ndarray, shape (F, P)
+        Penetration depth beyond the allowance [m].
+    allowance : ndarray, shape (P,)
+        The overlap each pair is allowed [m].
+    prop_gap, prop_depth : mapping of prop id -> ndarray (F, S)
+        Signed gap to / penetration depth into each prop [m].
+    ground_gap, ground_depth : ndarray, shape (F, S)
+        Lowest capsule point above the ground [m] (negative = below) / depth below it.
+    touching : mapping of prop id -> ndarray of bool (F,)
+        Some segment is within ``contact_tol`` of the prop (or in it): the editor colours these.
+    props : tuple of props
+    ground : Ground
+        The ground used (the Ground prop, else ``z = 0``).
+    contact_tol : float [m]
+    fps : float [Hz]
+    """
+
+    segments: tuple[str, ...]
+    pairs: tuple[tuple[str, str], ...]
+    self_gap: Array
+    self_depth: Array
+    allowance: Array
+    prop_gap: Mapping[str, Array]
+    prop_depth: Mapping[str, Array]
+    ground_gap: Array
+    ground_depth: Array
+    touching: Mapping[str, NDArray[np.bool_]]
+    props: tuple[Prop, ...]
+    ground: Ground
+    contact_tol: float
+    fps: float
+    _s: Array
+    _t: Array
+    _p0: Array
+    _p1: Array
+
+    @property
+    def num_frames(self) -> int:
+        return self.ground_gap.shape[0]
+
+    @property
+    def capsule_ends(self) -> tuple[Array, Array]:
+        """The capsules' axis ends ``p0, p1`` (F, S, 3) [m] in the world, as checked."""
+        return self._p0, self._p1
+
+    def penetrating_pairs(
+        self, min_depth: float = MIN_DEPTH
+    ) -> list[tuple[str, str, NDArray[np.int64], float]]:
+        """Pairs that penetrate beyond their allowance by more than ``min_depth`` [m] on some frame
+        (default :data:`MIN_DEPTH`, 1 µm: below it is rounding).
+
+        Returns ``(segment_a, segment_b, frames (n,), max_depth [m])``, deepest first.
+        """
+        hit = self.self_depth > min_depth
+        cols = np.flatnonzero(hit.any(axis=0))
+        out = [(*self.pairs[k], np.flatnonzero(hit[:, k]), float(self.self_depth[:, k].max())) for k in cols]
+        return sorted(out, key=lambda x: -x[3])
+
+    def prop_penetrations(
+        self, min_depth: float = MIN_DEPTH
+    ) -> list[tuple[str, str, NDArray[np.int64], float]]:
+        """``(prop_id, segment, frames, max_depth [m])`` for segments inside props, deepest first."""
+        out = []
+        for pid, depth in self.prop_depth.items():
+            hit = depth > min_depth
+            for k in np.flatnonzero(hit.any(axis=0)):
+                out.append((pid, self.segments[k], np.flatnonzero(hit[:, k]), float(depth[:, k].max())))
+        return sorted(out, key=lambda x: -x[3])
+
+    def ground_penetrations(self, min_depth: float = MIN_DEPTH) -> list[tuple[str, NDArray[np.int64], float]]:
+        """``(segment, frames, max_depth [m])`` for segments below the ground, deepest first."""
+        hit = self.ground_depth > min_depth
+        out = [
+            (self.segments[k], np.flatnonzero(hit[:, k]), float(self.ground_depth[:, k].max()))
+            for k in np.flatnonzero(hit.any(axis=0))
+        ]
+        return sorted(out, key=lambda x: -x[2])
+
+    @property
+    def foot_clearance(self) -> dict[str, Array]:
+        """Lowest point of each foot capsule above the ground (F,) [m]: > 0 floating, < 0 below."""
+        return {f: self.ground_gap[:, self.segments.index(f)] for f in _FEET if f in self.segments}
+
+    def witness_points(self, a: str, b: str) -> tuple[Array, Array]:
+        """Closest points (F, 3) [m] on the axes of the capsules of segments ``a`` and ``b``.
+
+        The penetration normal is ``(pb − pa) / |pb − pa|``; depth ``r_a + r_b − |pb − pa|``.
+        """
+        key = (a, b) if (a, b) in self.pairs else (b, a)
+        if key not in self.pairs:
+            names = [f"{x}|{y}" for x, y in self.pairs]
+            raise InvalidJointName(f"{a}|{b}", names, "checked segment pair")
+        k = self.pairs.index(key)
+        i, j = self.segments.index(key[0]), self.segments.index(key[1])
+        pa = self._p0[:, i] + self._s[:, k, None] * (self._p1[:, i] - self._p0[:, i])
+        pb = self._p0[:, j] + self._t[:, k, None] * (self._p1[:, j] - self._p0[:, j])
+        return (pa, pb) if key == (a, b) else (pb, pa)
+
+    @property
+    def any_penetration(self) -> bool:
+        """Any self-, prop or ground penetration deeper than :data:`MIN_DEPTH` on any frame."""
+        return bool(
+            (self.self_depth > MIN_DEPTH).any()
+            or any((d > MIN_DEPTH).any() for d in self.prop_depth.values())
+            or (self.ground_depth > MIN_DEPTH).any()
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready summary: frame ranges (inclusive) and maximum depths [m], no per-frame arrays."""
+        return {
+            "frames": self.num_frames,
+            "fps": self.fps,
+            "contact_tol_m": self.contact_tol,
+            "checked_pairs": len(self.pairs),
+            "self_penetration": [
+                {
+                    "segments": [a, b],
+                    "frames": frame_runs(np.isin(np.arange(self.num_frames), f)),
+                    "max_depth_m": d,
+                }
+                for a, b, f, d in self.penetrating_pairs()
+            ],
+            "props": {
+                p.id: {
+                    **p.to_dict(),
+                    "touching_frames": frame_runs(self.touching[p.id]),
+                    "penetration": [
+                        {
+                            "segment": s,
+                            "frames": frame_runs(np.isin(np.arange(self.num_frames), f)),
+                            "max_depth_m": d,
+                        }
+                        for pid, s, f, d in self.prop_penetrations()
+                        if pid == p.id
+                    ],
+                }
+                for p in self.props
+            },
+            "ground": {
+                "height_m": self.ground.height,
+                "penetration": [
+                    {
+                        "segment": s,
+                        "frames": frame_runs(np.isin(np.arange(self.num_frames), f)),
+                        "max_depth_m": d,
+                    }
+                    for s, f, d in self.ground_penetrations()
+                ],
+                "foot_clearance_min_m": {k: float(v.min()) for k, v in self.foot_clearance.items()},
+                "foot_clearance_max_m": {k: float(v.max()) for k, v in self.foot_clearance.items()},
+            },
+        }
+
+    def __str__(self) -> str:
+        n = self.num_frames
+        lines = [f"contacts over {n} frames ({len(self.pairs)} segment pairs, {len(self.props)} props):"]
+        pen = self.penetrating_pairs()
+        if not pen:
+            lines.append("  self-penetration: none beyond the allowances")
+        for a, b, f, d in pen[:8]:
+            lines.append(
+                f"  {a} × {b}: {d * 1000:.1f} mm beyond its allowance on {len(f)} frame(s), first {int(f[0])}"
+            )
+        if len(pen) > 8:
+            lines.append(f"  ... and {len(pen) - 8} more pairs")
+        for p in self.props:
+            t = self.touching[p.id]
+            pp = [x for x in self.prop_penetrations() if x[0] == p.id]
+            deep = f", deepest {pp[0][1]} {pp[0][3] * 1000:.1f} mm" if pp else ""
+            lines.append(f"  {p.kind} {p.id!r}: touched on {int(t.sum())} frame(s){deep}")
+        gp = self.ground_penetrations()
+        if gp:
+            s, f, d = gp[0]
+            lines.append(
+                f"  ground: {len(gp)} segment(s) below z = {self.ground.height:g} m, deepest "
+                f"{s} {d * 1000:.1f} mm on {len(f)} frame(s)"
+            )
+        else:
+            lines.append(f"  ground: nothing below z = {self.ground.height:g} m")
+        return "\n".join(lines)
+
+
+def check_contacts(
+    motion: Motion,
+    props: Iterable[Any] = (),
+    *,
+    model: Humanoid | None = None,
+    contact_tol: float = 0.005,
+    allowance: Allowance | Mapping[tuple[str, str], float | None] | None = None,
+) -> ContactReport:
+    """Self-penetration, prop contact and ground penetration of a motion, every frame.
+
+    Parameters
+    ----------
+    motion : Motion
+        On the humanoid (``motionsphere.to_humanoid`` maps other skeletons).
+    props : iterable of Sphere, Bar, Box, Ground (or their dicts)
+        External props; the Ground among them (at most one) sets the ground height (default 0).
+    model : Humanoid, optional
+        Gives the capsules; default the humanoid in ``motion.metadata`` (variant, height).
+    contact_tol : float
+        A prop counts as touched when a capsule is within this distance of it [m].
+    allowance : Allowance or mapping, optional
+        The allowance matrix (default :meth:`Allowance.from_rest`), or overrides of it
+        ``{(seg_a, seg_b): metres or None}``.
+
+    Returns
+    -------
+    ContactReport
+    """
+    try:
+        tol = float(contact_tol)
+    except (TypeError, ValueError):
+        raise MotionValueError(f"contact_tol must be a distance [m], got {contact_tol!r}") from None
+    if not np.isfinite(tol) or tol < 0:
+        raise MotionValueError(f"contact_tol must be a finite distance >= 0 [m], got {contact_tol!r}")
+    scene = CollisionScene.build(motion, props, model=model, allowance=allowance)
+    m = scene.measure(motion)
+    ia, ib = scene.allowance.checked
+    prop_gap = m["props"]
+    depth = {k: np.maximum(-g, 0.0) for k, g in prop_gap.items()}
+    touching = {k: (g <= tol).any(axis=1) for k, g in prop_gap.items()}
+    self_depth, ground_depth = scene.self_depth(m["self"]), np.maximum(-m["ground"], 0.0)
+    arrays = (m["self"], m["s"], m["t"], m["p0"], m["p1"], m["ground"], self_depth, ground_depth)
+    arrays += (*prop_gap.values(), *depth.values())
+    for a in (*arrays, *touching.values()):
+        a.setflags(write=False)  # the report is a value
+    return ContactReport(
+        segments=scene.body.segments,
+        pairs=scene.pair_names,
+        self_gap=m["self"],
+        self_depth=self_depth,
+        allowance=scene.allowance.matrix[ia, ib],
+        prop_gap=MappingProxyType(prop_gap),
+        prop_depth=MappingProxyType(depth),
+        ground_gap=m["ground"],
+        ground_depth=ground_depth,
+        touching=MappingProxyType(touching),
+        props=scene.props,
+        ground=scene.ground,
+        contact_tol=tol,
+        fps=motion.fps,
+        _s=m["s"],
+        _t=m["t"],
+        _p0=m["p0"],
+        _p1=m["p1"],
+    )
