@@ -133,3 +133,16 @@ def test_validate_and_repair_exit_codes(tmp_path: Path):
     fixed = json.loads(r.stdout)
     assert all(not b["frames"] for b in fixed["bones"].values())
     assert_user_error(run("validate", str(tmp_path / "none.bvh")), "no such file")
+
+
+def test_contacts_with_props(tmp_path: Path):
+    props = tmp_path / "props.json"
+    target = {"kind": "sphere", "id": "target", "center": [0.5, -0.2, 1.3], "radius": 0.1}
+    props.write_text(json.dumps([target, {"kind": "ground"}]))
+    unit = DATA / "openia-unit-motions" / "right-arm" / "RHS_UM05.txt"
+    r = run("contacts", str(unit), "--props", str(props), "--json")
+    assert r.returncode == 0, r.stderr
+    report = json.loads(r.stdout)
+    assert "target" in json.dumps(report)
+    props.write_text("[{")
+    assert_user_error(run("contacts", str(unit), "--props", str(props)), str(props))

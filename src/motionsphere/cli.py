@@ -149,6 +149,28 @@ def repair(
 
 
 @app.command()
+def contacts(
+    file: Annotated[Path, typer.Argument(help="A motion file (mapped onto the humanoid first).")],
+    props: Annotated[Path | None, typer.Option(help="JSON list of props (sphere, bar, box, ground).")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the report as JSON.")] = False,
+    contact_tol: Annotated[float, typer.Option(help="Distance that counts as touching [m].")] = 0.005,
+    option: OptionList = None,
+) -> None:
+    """Self-contacts, prop contacts and ground penetration per frame."""
+    from .constraints import check_contacts, prop_from_dict
+    from .errors import FormatError
+
+    items = []
+    if props is not None:
+        try:
+            items = [prop_from_dict(d) for d in json.loads(props.read_text("utf-8"))]
+        except json.JSONDecodeError as e:
+            raise FormatError(f"not valid JSON: {e.msg}", path=props, line=e.lineno) from None
+    report = check_contacts(_humanoid_motion(file, option), items, contact_tol=contact_tol)
+    typer.echo(json.dumps(report.to_dict(), indent=2) if as_json else str(report))
+
+
+@app.command()
 def demo(
     out: Annotated[Path, typer.Option(help="Folder to write into (created if needed).")] = Path(
         "motionsphere-demo"
