@@ -6,7 +6,8 @@ cd "$(dirname "$0")/.."
 
 python3 -m venv .venv
 .venv/bin/python -m pip install --quiet --upgrade pip
-.venv/bin/python -m pip install --quiet -e ".[test]"
+# every optional format and renderer is tested, so every extra is installed (pufbx builds from source)
+.venv/bin/python -m pip install --quiet -e ".[test,gltf,fbx,plots,editor]"
 
 .venv/bin/ruff check src tests benchmarks
 .venv/bin/python -m pytest "$@"

@@ -20,7 +20,8 @@ __all__ = ["Format", "formats", "load", "save", "format_for"]
 
 @cache
 def formats() -> tuple[Format, ...]:
-    """Every registered format: each module of this package that defines a ``FORMAT``.
+    """Every registered format: each module of this package that defines a ``FORMAT`` (or a tuple
+    ``FORMATS`` when it serves several endings with different writers).
 
     Format modules import their optional dependencies (ufbx, pygltflib...) only when used, so
     listing the formats never fails for a missing extra.
@@ -30,9 +31,8 @@ def formats() -> tuple[Format, ...]:
         if info.name.startswith("_") or info.name == "registry":
             continue
         module = importlib.import_module(f"{__name__}.{info.name}")
-        fmt = getattr(module, "FORMAT", None)
-        if isinstance(fmt, Format):
-            found.append(fmt)
+        entries = getattr(module, "FORMATS", None) or (getattr(module, "FORMAT", None),)
+        found.extend(f for f in entries if isinstance(f, Format))
     return tuple(found)
 
 
@@ -54,7 +54,9 @@ def format_for(path: str | Path, format: str | None = None, *, writing: bool = F
         if not writing:
             candidates = [f for f in candidates if f.load is not None]
         else:
-            candidates = [f for f in candidates if f.dumps is not None]
+            # a format whose main ending this is writes it (".gltf": JSON, not the binary glb)
+            writers = [f for f in candidates if f.dumps is not None]
+            candidates = sorted(writers, key=lambda f: f.extensions[0] != ext)
         if not candidates:
             verb = "write" if writing else "read"
             exts = sorted({e for f in formats() if (f.dumps if writing else f.load) for e in f.extensions})

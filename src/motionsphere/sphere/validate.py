@@ -348,14 +348,6 @@ def rotation_reports(
 # --- the position checks ------------------------------------------------------------------------------
 
 
-def _contacts(motion: Motion, props: tuple, model: Humanoid) -> Any:
-    try:
-        from ..constraints import check_contacts
-    except ImportError:
-        from ..constraints.contacts import check_contacts  # the package may not export it yet
-    return check_contacts(motion, props, model=model)
-
-
 def position_reports(
     motion: Motion, model: Humanoid, checks: Iterable[str], props: tuple, thresholds: Mapping[str, Any]
 ) -> tuple[dict[str, dict[str, Any]], dict[str, str]]:
@@ -379,17 +371,13 @@ def position_reports(
         )
         out["skating"] = {"ok": s["skate_ratio"] <= th["skate_ratio"], **s}
     if "self" in checks or "props" in checks:
-        try:
-            report = _contacts(motion, props, model)
-        except ImportError as e:
-            for k in ("self", "props"):
-                if k in checks:
-                    skipped[k] = f"motionsphere.constraints.check_contacts is not available ({e})"
-        else:
-            if "self" in checks:
-                out["self"] = metrics.self_penetration(report, float(th["self_depth_m"]))
-            if "props" in checks:
-                out["props"] = metrics.prop_penetration(report, float(th["prop_depth_m"]))
+        from ..constraints import check_contacts  # constraints builds on edit/, imported on use
+
+        report = check_contacts(motion, props, model=model)
+        if "self" in checks:
+            out["self"] = metrics.self_penetration(report, float(th["self_depth_m"]))
+        if "props" in checks:
+            out["props"] = metrics.prop_penetration(report, float(th["prop_depth_m"]))
     if "bones" in checks:
         b = metrics.bone_length_variation(motion)
         out["bones"] = {"ok": b["max_relative_std"] <= th["bone_relative_std"], **b}
