@@ -2,14 +2,16 @@
 
 Run from the project root::
 
-    .venv/bin/python benchmarks/bench_bvh.py [--repeat N]
+    .venv/bin/python benchmarks/bench_bvh.py [--repeat N] [--rounds R]
 
 Files: CMU ``01_01.bvh`` (2,752 frames, 31 joints; from ../shared/data) and the same motion tiled to
 50,000 frames (written to a temporary folder). Every measurement runs in a fresh Python process, which
 reports the best of N wall-clock times and its peak resident memory (``ru_maxrss``, so the interpreter
-and its imports are included; the "baseline" row is a process that only imports everything). The
-tracemalloc peak of one motionsphere load (the memory the reader itself allocates) is measured in a
-process of its own, since tracing slows the code down.
+and its imports are included; "imports alone" is a process that only imports numpy, scipy and
+motionsphere). The measurements are made R times, interleaved, and the best time of all is reported, so
+that a burst of load from other processes on the machine does not decide a ratio. The tracemalloc peak
+of one motionsphere load (the memory the reader itself allocates) is measured in a process of its own,
+since tracing slows the code down.
 
 What is measured:
 
@@ -133,8 +135,9 @@ def _tile(source: Path, frames: int, target: Path) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument(
-        "--repeat", type=int, default=0, help="timing repetitions (default 15 small, 5 large)"
+        "--repeat", type=int, default=0, help="timing repetitions per process (default 30 small, 5 large)"
     )
+    parser.add_argument("--rounds", type=int, default=2, help="fresh processes per measurement (default 2)")
     parser.add_argument("--measure", nargs=3, metavar=("KIND", "PATH", "N"), help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.measure:
@@ -154,16 +157,20 @@ def main() -> None:
         _tile(SOURCE, TILED_FRAMES, tiled)
         files = [(SOURCE, args.repeat or 30), (tiled, args.repeat or 5)]
         rows = []
+        kinds = ("baseline", "ours-load", "pybvh-load", "loadtxt", "ours-fk", "pybvh-fk")
         for path, n in files:
             size = path.stat().st_size / 2**20
-            r = {
-                k: _run(k, path, n)
-                for k in ("baseline", "ours-load", "pybvh-load", "loadtxt", "ours-fk", "pybvh-fk")
-            }
+            r: dict[str, dict] = {}
+            for _ in range(max(1, args.rounds)):
+                for k in kinds:
+                    new = _run(k, path, n)
+                    old = r.setdefault(k, new)
+                    old["seconds"] = min(old["seconds"], new["seconds"])
+                    old["maxrss_mib"] = max(old["maxrss_mib"], new["maxrss_mib"])
             r["trace"] = _run("ours-tracemalloc", path, 1)
             rows.append((path, size, n, r))
 
-    print("\n(times: best of N in a fresh process; memory: peak RSS of that process [MiB])\n")
+    print(f"\n(times: best of N runs in each of {args.rounds} fresh processes; memory: peak RSS [MiB])\n")
     hdr = f"{'file':<22}{'N':>3}  {'measure':<9}" + "".join(f"{h:>10}" for h in ("ours", "pybvh", "loadtxt"))
     hdr += f"{'ours/pybvh':>11}  target"
     print(hdr)

@@ -9,7 +9,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import require_shared_data
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
@@ -23,8 +22,17 @@ DATA = Path(__file__).resolve().parent / "data"
 CMU_FILES = ("01_01.bvh", "01_03.bvh", "131_01.bvh", "131_02.bvh")
 
 
-def cmu(name: str) -> Path:
-    return require_shared_data("bvh-cmu", name)
+@pytest.fixture
+def cmu(shared_data):
+    """``cmu("01_01.bvh")``: a CMU file of ../shared/data/bvh-cmu (the test fails if it is missing)."""
+
+    def path(name: str) -> Path:
+        p = shared_data / "bvh-cmu" / name
+        if not p.is_file():
+            pytest.fail(f"test data not found: {p} (see ../shared/data/PROVENANCE.md)", pytrace=False)
+        return p
+
+    return path
 
 
 # --- an independent reference: the simplest possible reading and forward kinematics -----------------
@@ -118,7 +126,7 @@ def positions_by_name(m: ms.Motion, frames) -> dict[str, np.ndarray]:
 
 
 @pytest.mark.parametrize("name", CMU_FILES)
-def test_every_cmu_file_loads(name):
+def test_every_cmu_file_loads(name, cmu):
     m = ms.load(cmu(name))
     assert m.num_joints == 31
     assert m.fps == 120.0
@@ -131,7 +139,7 @@ def test_every_cmu_file_loads(name):
     assert np.isfinite(m.global_positions).all()
 
 
-def test_cmu_frame_counts_and_crlf():
+def test_cmu_frame_counts_and_crlf(cmu):
     assert ms.load(cmu("01_01.bvh")).num_frames == 2752
     assert ms.load(cmu("01_03.bvh")).num_frames == 4511
     raw = cmu("131_01.bvh").read_bytes()
@@ -140,7 +148,7 @@ def test_cmu_frame_counts_and_crlf():
     assert ms.load(cmu("131_02.bvh")).num_frames == 1247
 
 
-def test_cmu_auto_units_is_cmu_with_a_warning():
+def test_cmu_auto_units_is_cmu_with_a_warning(cmu):
     m = ms.load(cmu("01_01.bvh"))
     assert m.metadata["units"] == "cmu"
     (w,) = [w for w in m.warnings if w.startswith("units")]
@@ -149,7 +157,7 @@ def test_cmu_auto_units_is_cmu_with_a_warning():
     assert 1.2 < height < 2.0  # a person, in metres, Z up
 
 
-def test_cmu_world_positions_match_a_reference_computation():
+def test_cmu_world_positions_match_a_reference_computation(cmu):
     path = cmu("01_01.bvh")
     frames = [0, 1, 500, 2751]
     m = load_bvh(path)
@@ -161,7 +169,7 @@ def test_cmu_world_positions_match_a_reference_computation():
         np.testing.assert_allclose(got[name], ref[name], rtol=0, atol=1e-9, err_msg=name)
 
 
-def test_cmu_bone_lengths_are_constant():
+def test_cmu_bone_lengths_are_constant(cmu):
     """|p_joint - p_parent| over all frames equals the offset length, to 1e-12 m (absolute)."""
     m = ms.load(cmu("01_01.bvh"))
     sk = m.skeleton
@@ -177,7 +185,7 @@ def test_cmu_bone_lengths_are_constant():
 
 
 @pytest.mark.parametrize("name", CMU_FILES)
-def test_cmu_round_trip(name, tmp_path):
+def test_cmu_round_trip(name, tmp_path, cmu):
     m = ms.load(cmu(name))
     text = dumps_bvh(m)
     assert "\r" not in text
@@ -193,7 +201,7 @@ def test_cmu_round_trip(name, tmp_path):
     assert_motions_close(ms.load(out), m, atol_rad=1e-6, atol_m=1e-6)
 
 
-def test_cmu_round_trip_with_other_axes_units_and_order():
+def test_cmu_round_trip_with_other_axes_units_and_order(cmu):
     m = ms.load(cmu("131_01.bvh"))[:50]
     text = dumps_bvh(m, up="z", units="m", rotation_order="ZXY", precision=8)
     assert "Zrotation Xrotation Yrotation" in text
@@ -361,7 +369,7 @@ def test_frame_time_to_fps():
     assert m.metadata["frame_time"] == 0.03
 
 
-def test_writer_keeps_the_frame_time_and_writes_seven_digits():
+def test_writer_keeps_the_frame_time_and_writes_seven_digits(cmu):
     m = load_bvh(cmu("01_01.bvh"))[:3]
     assert "Frame Time: 0.0083333\n" in dumps_bvh(m)
     m30 = m.replace(fps=30.0)

@@ -78,11 +78,9 @@ _DOT_TABLE = bytes.maketrans(b"0123456789.", b"00000000001")
 _POW10_INT = 10 ** np.arange(19, dtype=np.int64)
 _POW10 = 10.0 ** np.arange(19)
 _EXACT_INT = 2**53
-#: Values per step of the chunked checks of the fast reader.
-_STEP = 1 << 18
-#: Bytes per block of the fast reader.
-_CHUNK = 1 << 20
-_SUBCHUNK = 1 << 16
+#: Bytes per block of the fast reader (blocks with dotless tokens are cut to _SUBCHUNK).
+_CHUNK = 1 << 17
+_SUBCHUNK = 1 << 14
 _SPACE_RE = re.compile(rb"[ \t\r\n\f\v]")
 #: Frames per block when converting angles, so that the temporaries stay in the cache.
 _BLOCK_VALUES = 1 << 16
@@ -550,7 +548,7 @@ def _parse_decimals(data: bytes) -> NDArray | None:
     second integer reading, of a copy with every digit turned to 0 and the dot to 1 (``K = ±10**f``).
     Token and dot counts guard against what numpy's integer reader accepts but a number is not: a lone
     ``-`` (read as 0, or joined to the next token), a lone ``.``, two dots in a token. The text is
-    read in blocks of about 1 MiB, so that the copies stay small and in cache; a block where some
+    read in blocks of 128 KiB, so that the copies stay small and in cache; a block where some
     tokens have no dot is read in smaller pieces, so that only those pay for the second reading.
     """
     a = np.frombuffer(data, dtype=np.uint8)
@@ -1170,7 +1168,7 @@ def _layouts(motion: Motion, rotation_order: str | None) -> list[list[tuple[bool
                 )
                 out.append([_CHANNEL_KIND[c.lower()] for c in chans])
             return out
-        except (FormatError, TypeError):
+        except (FormatError, TypeError, AttributeError):
             pass
     order = rotation_order or "ZYX"
     rot = [(False, _AXES.index(a)) for a in order]

@@ -1,131 +1,300 @@
 """Mapping any skeleton onto the humanoid, preserving each segment's global orientation.
 
-For every humanoid segment a source joint is named (a *segment map*). Each segment gets a rest
-alignment ``A`` that takes the humanoid's rest frame of the segment to the source's (both built
-from the bone direction and the body's forward direction at rest), and then, per frame,
+For every humanoid segment a source joint is named (a *segment map*: built-in name tables and
+user files in :mod:`.mapping_files`, or :func:`topology_mapping` when no name fits). Each segment
+gets a rest alignment ``A`` that takes the humanoid's rest frame of the segment to the source's
+(both built from the bone direction and the body's forward direction at rest, so any rest pose
+works: T, A, N, attention), and then, per frame,
 
     G_humanoid(t) = G_source(t) ⊗ A
 
 so the humanoid's bone points where the source's bone points and its forward side faces where
-the source's faces. Source joints the humanoid lacks (CMU ``LowerBack``, ``Spine``, the
-clavicles) are not dropped: their rotations are part of the mapped joints' global orientations.
-Humanoid segments the source lacks (OpenIA has no hands or feet) stay rigid on their parent.
+the source's faces. Source joints the humanoid lacks (CMU ``LowerBack``, ``Spine``, the clavicles)
+are not dropped: their rotations are part of the mapped joints' global orientations
+(:class:`MappingReport` lists them as *composed*). Humanoid segments the source lacks (OpenIA has
+no hands or feet) stay rigid on their parent.
+
+Topology fallback (:func:`topology_mapping`), in the Z-up rest pose, ``H`` the rest height:
+
+1. pelvis: the root-most joint at least 0.3 H above the floor with two child branches reaching
+   within 0.12 H of the floor (the legs); refused with three or more such branches;
+2. spine: the branch of the pelvis (or of an ancestor) rising highest, at least 0.2 H above the
+   pelvis; its path to the topmost point is the spine, the top point's joint the head;
+3. arms: the two side branches of the spine reaching 0.25 H or more (refused if not exactly two);
+4. in each limb, the extremity first: the foot is the first leg joint below 15 % of the hip
+   height, the hand the last arm joint with two or more children (the fingers; without fingers,
+   the last joint if its bone is under 0.8 of its parent's); then the two joints before it, each
+   more than 0.05 H away (zero-length helper joints skipped): knee/elbow, hip/shoulder;
+5. sides: forward is where the toes point (foot to toe tip, horizontal); left = up × forward; the
+   two legs and the two arms must fall on opposite sides. Chest: the joint the arms branch from.
+
+It raises a :class:`~motionsphere.errors.MotionValueError` saying which step failed rather than
+guess: no height, no legs, a third leg, no spine, not two arms, no toes to tell the front, both
+limbs on one side, a limb too short to have two bones.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import InvalidJointName, MotionValueError
-from ..humanoid import SEGMENTS, Humanoid, humanoid
+from ..errors import MotionValueError
+from ..humanoid import Humanoid, humanoid
 from ..motion import Motion
 from ..rotations import quat_conjugate, quat_from_matrix, quat_multiply
 from ..skeleton import Skeleton
+from .mapping_files import (
+    _PARENT,
+    ALL_SEGMENTS,
+    REQUIRED,
+    SEGMENT_MAPS,
+    MappingReport,
+    check_mapping,
+    load_mapping,
+    mapping_report,
+    resolve_table,
+)
 
-__all__ = ["SEGMENT_MAPS", "detect_mapping", "to_humanoid"]
+__all__ = ["SEGMENT_MAPS", "MappingReport", "detect_mapping", "mapping_report", "to_humanoid",
+           "topology_mapping"]  # fmt: skip
 
-_IDENTITY_MAP = {s: s for s in SEGMENTS + ("head",)}
+_IDENTITY_MAP = {s: s for s in ALL_SEGMENTS}
+_REQUIRED = REQUIRED
 
-#: Built-in segment maps (humanoid segment -> source joint), tried in this order.
-SEGMENT_MAPS: dict[str, dict[str, str]] = {
-    "humanoid": _IDENTITY_MAP,
-    # CMU database, cgspeed BVH conversion (01_01.bvh): Spine1 is the upper thorax
-    "cmu": {
-        "pelvis": "Hips",
-        "chest": "Spine1",
-        "head": "Head",
-        "r_upper_arm": "RightArm",
-        "r_lower_arm": "RightForeArm",
-        "r_hand": "RightHand",
-        "l_upper_arm": "LeftArm",
-        "l_lower_arm": "LeftForeArm",
-        "l_hand": "LeftHand",
-        "r_upper_leg": "RightUpLeg",
-        "r_lower_leg": "RightLeg",
-        "r_foot": "RightFoot",
-        "l_upper_leg": "LeftUpLeg",
-        "l_lower_leg": "LeftLeg",
-        "l_foot": "LeftFoot",
-    },
-    # CMU database, ASF-style names (131_01.bvh, and the ASF/AMC skeletons)
-    "cmu_asf": {
-        "pelvis": "Hips",
-        "chest": "Chest2",
-        "head": "Head",
-        "r_upper_arm": "RightShoulder",
-        "r_lower_arm": "RightElbow",
-        "r_hand": "RightWrist",
-        "l_upper_arm": "LeftShoulder",
-        "l_lower_arm": "LeftElbow",
-        "l_hand": "LeftWrist",
-        "r_upper_leg": "RightHip",
-        "r_lower_leg": "RightKnee",
-        "r_foot": "RightAnkle",
-        "l_upper_leg": "LeftHip",
-        "l_lower_leg": "LeftKnee",
-        "l_foot": "LeftAnkle",
-    },
-}
 
-#: Segments every map must name; the rest (hands, feet, head) are optional.
-_REQUIRED = ("pelvis", "chest", "r_upper_arm", "r_lower_arm", "l_upper_arm", "l_lower_arm",
-             "r_upper_leg", "r_lower_leg", "l_upper_leg", "l_lower_leg")  # fmt: skip
-_PARENT = {
-    "chest": "pelvis",
-    "head": "chest",
-    "r_upper_arm": "chest",
-    "r_lower_arm": "r_upper_arm",
-    "r_hand": "r_lower_arm",
-    "l_upper_arm": "chest",
-    "l_lower_arm": "l_upper_arm",
-    "l_hand": "l_lower_arm",
-    "r_upper_leg": "pelvis",
-    "r_lower_leg": "r_upper_leg",
-    "r_foot": "r_lower_leg",
-    "l_upper_leg": "pelvis",
-    "l_lower_leg": "l_upper_leg",
-    "l_foot": "l_lower_leg",
-}
+# --- choosing the map -------------------------------------------------------------------------------
+
+
+def _fit(skeleton: Skeleton, style: str) -> dict[str, str] | None:
+    found = resolve_table(skeleton, SEGMENT_MAPS[style], exact=style == "humanoid")
+    if any(s not in found for s in _REQUIRED) or len(set(found.values())) != len(found):
+        return None
+    return found
+
+
+def _detect(skeleton: Skeleton) -> tuple[dict[str, str], str]:
+    for style in SEGMENT_MAPS:
+        found = _fit(skeleton, style)
+        if found is not None:
+            return found, style
+    try:
+        return topology_mapping(skeleton), "topology"
+    except MotionValueError as e:
+        raise MotionValueError(
+            f"no built-in segment map fits this skeleton (tried {', '.join(SEGMENT_MAPS)}) and the "
+            f"topology fallback refused: {e}. Pass mapping={{humanoid segment: joint name}} (or a YAML "
+            f"file) for at least {', '.join(_REQUIRED)}. Its joints: {', '.join(skeleton.names)}"
+        ) from None
 
 
 def detect_mapping(skeleton: Skeleton) -> dict[str, str]:
-    """The first built-in segment map whose required joints the skeleton has (optional ones kept
-    only where present)."""
-    for m in SEGMENT_MAPS.values():
-        if all(m[s] in skeleton for s in _REQUIRED):
-            return {s: j for s, j in m.items() if j in skeleton}
-    raise MotionValueError(
-        "no built-in segment map fits this skeleton (tried "
-        f"{', '.join(SEGMENT_MAPS)}); pass mapping={{humanoid segment: joint name}} for at least "
-        f"{', '.join(_REQUIRED)}. Its joints: {', '.join(skeleton.names)}"
-    )
+    """The segment map of the first built-in table that names all required segments (optional
+    ones kept where present), else :func:`topology_mapping`. Values are the skeleton's own names."""
+    return _detect(skeleton)[0]
 
 
-def _check_mapping(mapping: Mapping[str, str], skeleton: Skeleton) -> dict[str, str]:
-    out = {}
-    for seg, joint in mapping.items():
-        if seg not in _IDENTITY_MAP:
-            raise InvalidJointName(seg, SEGMENTS + ("head",), "humanoid segment")
-        skeleton.index(joint)
-        out[seg] = joint
-    missing = [s for s in _REQUIRED if s not in out]
-    if missing:
-        raise MotionValueError(f"the segment map must name {', '.join(missing)}")
+def _choose(skeleton: Skeleton, mapping: Any) -> tuple[dict[str, str], str]:
+    """(map, how it was chosen) for every form ``to_humanoid`` accepts."""
+    if mapping is None:
+        return _detect(skeleton)
+    if isinstance(mapping, Mapping):
+        return check_mapping(mapping, skeleton), "user mapping"
+    if isinstance(mapping, str) and mapping.lower() in SEGMENT_MAPS:
+        found = _fit(skeleton, mapping.lower())
+        if found is None:
+            raise MotionValueError(
+                f"the built-in map {mapping!r} does not fit this skeleton (its joints: "
+                f"{', '.join(skeleton.names)})"
+            )
+        return found, mapping.lower()
+    if isinstance(mapping, str) and mapping.lower() == "topology":
+        return topology_mapping(skeleton), "topology"
+    if (
+        isinstance(mapping, str)
+        and not mapping.lower().endswith((".yaml", ".yml"))
+        and not Path(mapping).exists()
+    ):
+        raise MotionValueError(
+            f"mapping {mapping!r} is neither a built-in map ({', '.join(SEGMENT_MAPS)}, topology) nor a "
+            "YAML file"
+        )
+    if isinstance(mapping, str | Path):
+        spec = load_mapping(mapping)
+        base = spec["base"]
+        if base == "none":
+            found, how = {}, "file"
+        elif base == "auto":
+            try:
+                found, how = _detect(skeleton)
+            except MotionValueError:  # the file then has to name every required segment
+                found, how = {}, "no detected map"
+        else:
+            found, how = _choose(skeleton, base)
+        merged = {**found, **spec["segments"]}
+        return check_mapping(merged, skeleton), f"file {spec['path']} over {how}"
+    raise MotionValueError(f"mapping must be None, a dict, a built-in map name ({', '.join(SEGMENT_MAPS)}), "
+                           f"'topology' or a YAML file path; got {type(mapping).__name__}")  # fmt: skip
+
+
+# --- the topology fallback --------------------------------------------------------------------------
+
+
+def topology_mapping(skeleton: Skeleton) -> dict[str, str]:
+    """A segment map found from the rest pose's shape alone (see the module docstring)."""
+    sk = skeleton
+    n = sk.num_joints
+    rest, tips = sk.rest_positions(), sk.rest_end_site_positions()
+    kids: list[list[int]] = [[] for _ in range(n)]
+    for j, p in enumerate(sk.parents):
+        if p >= 0:
+            kids[p].append(j)
+    owner = np.concatenate((np.arange(n), sk.end_site_parents))
+    pts = np.concatenate((rest, tips))
+    floor, height = pts[:, 2].min(), np.ptp(pts[:, 2])
+    if not height > 1e-6:
+        raise MotionValueError("the rest pose has no height (Z up)")
+    below = [np.concatenate(([j], sk.descendants(j))) for j in range(n)]
+    in_sub = [np.isin(owner, b) for b in below]
+    low = np.array([pts[m, 2].min() for m in in_sub])
+    high = np.array([pts[m, 2].max() for m in in_sub])
+    depth = np.zeros(n, int)
+    for j, p in enumerate(sk.parents):
+        depth[j] = 0 if p < 0 else depth[p] + 1
+
+    pelvis, legs = -1, []
+    for j in sorted(range(n), key=lambda j: depth[j]):
+        legs = [c for c in kids[j] if low[c] <= floor + 0.12 * height]
+        if rest[j, 2] - floor >= 0.3 * height and len(legs) >= 2:
+            if len(legs) > 2:
+                raise MotionValueError(f"{sk.names[j]!r} has {len(legs)} branches reaching the ground "
+                                       "(legs, a tail, a robe?): cannot tell the legs")  # fmt: skip
+            pelvis = j
+            break
+    if pelvis < 0:
+        raise MotionValueError("no joint has two leg chains going down to the ground")
+    spine, a, came = -1, pelvis, -1
+    while a >= 0 and spine < 0:
+        rising = [c for c in kids[a] if c != came and c not in legs
+                  and high[c] > rest[pelvis, 2] + 0.2 * height]  # fmt: skip
+        if rising:
+            spine = max(rising, key=lambda c: high[c])
+        came, a = a, int(sk.parents[a])
+    if spine < 0:
+        raise MotionValueError(f"nothing rises from the pelvis {sk.names[pelvis]!r} (no spine)")
+    top = int(np.flatnonzero(in_sub[spine])[np.argmax(pts[in_sub[spine], 2])])
+    top_joint = int(owner[top])
+    path = _path(sk, spine, top_joint)
+    arms = [(j, c) for j in path for c in kids[j] if c not in path
+            and np.linalg.norm(pts[in_sub[c]] - rest[j], axis=1).max() >= 0.25 * height]  # fmt: skip
+    if len(arms) != 2:
+        raise MotionValueError(f"found {len(arms)} arm-like branches off the spine (need two)")
+
+    eps = 0.05 * height
+    limbs: dict[str, tuple[int, int, int | None, NDArray]] = {}
+    for k, leg in enumerate(legs):
+        sub = np.flatnonzero(in_sub[leg])
+        tip = int(sub[np.argmin(pts[sub, 2])])
+        chain = _path(sk, leg, int(owner[tip]))
+        hip_h = rest[pelvis, 2] - floor
+        foot = next((j for j in chain if rest[j, 2] - floor < 0.15 * hip_h), None)
+        limbs[f"leg{k}"] = (*_two_before(sk, chain, foot, pts[tip], eps, "leg"), foot, pts[tip])
+    for k, (base, arm) in enumerate(arms):
+        sub = np.flatnonzero(in_sub[arm])
+        tip = int(sub[np.argmax(np.linalg.norm(pts[sub] - rest[base], axis=1))])
+        chain = _path(sk, arm, int(owner[tip]))
+        hand = next((j for j in reversed(chain) if len(kids[j]) >= 2), None)
+        if hand is None and len(chain) >= 3 and tip >= n:  # no fingers: a short last bone is the hand
+            last = np.linalg.norm(pts[tip] - rest[chain[-1]])
+            hand = chain[-1] if last < 0.8 * np.linalg.norm(rest[chain[-1]] - rest[chain[-2]]) else None
+        limbs[f"arm{k}"] = (*_two_before(sk, chain, hand, pts[tip], eps, "arm"), hand, pts[tip])
+
+    toes = []
+    for name, (_, _, foot, _) in limbs.items():
+        if name.startswith("leg") and foot is not None:  # the foot's point farthest ahead or behind
+            flat = (pts[in_sub[foot]] - rest[foot]) * [1.0, 1.0, 0.0]
+            toes.append(flat[np.argmax(np.linalg.norm(flat, axis=1))])
+    forward = np.sum(toes, axis=0) if toes else np.zeros(3)
+    if np.linalg.norm(forward) < 0.02 * height:
+        raise MotionValueError("cannot tell front from back: no toes point forward in the rest pose")
+    left = np.cross([0.0, 0.0, 1.0], forward / np.linalg.norm(forward))
+    out: dict[str, str] = {"pelvis": sk.names[pelvis]}
+    for kind, names in (("leg", ("upper_leg", "lower_leg", "foot")),
+                        ("arm", ("upper_arm", "lower_arm", "hand"))):  # fmt: skip
+        a, b = limbs[kind + "0"], limbs[kind + "1"]
+        sa, sb = ((rest[x[0]] - rest[pelvis]) @ left for x in (a, b))
+        if sa * sb >= 0:
+            raise MotionValueError(f"both {kind}s lie on the same side of the body")
+        for side, limb in (("l", a), ("r", b)) if sa > 0 else (("l", b), ("r", a)):
+            for seg, j in zip(names, limb[:3], strict=True):
+                if j is not None:
+                    out[f"{side}_{seg}"] = sk.names[j]
+    chest = _lca(sk, sk.index(out["r_upper_arm"]), sk.index(out["l_upper_arm"]))
+    if chest == pelvis or rest[chest, 2] <= rest[pelvis, 2]:
+        raise MotionValueError("the arms do not branch from above the pelvis")
+    out["chest"] = sk.names[chest]
+    head = top_joint if top >= n else int(sk.parents[top_joint])  # the bone reaching the top
+    if head >= 0 and head != chest and _path(sk, chest, head) and sk.names[head] not in out.values():
+        out["head"] = sk.names[head]
     return out
+
+
+def _path(sk: Skeleton, start: int, end: int) -> list[int]:
+    """Joints from ``start`` down to ``end``; empty if ``end`` is not below ``start``."""
+    out = [end]
+    while out[-1] != start:
+        p = int(sk.parents[out[-1]])
+        if p < 0:
+            return []
+        out.append(p)
+    return out[::-1]
+
+
+def _lca(sk: Skeleton, a: int, b: int) -> int:
+    up = set()
+    while a >= 0:
+        up.add(a)
+        a = int(sk.parents[a])
+    while b >= 0 and b not in up:
+        b = int(sk.parents[b])
+    return b
+
+
+def _two_before(sk, chain, end, tip, eps, what) -> tuple[int, int]:
+    """The two joints before the extremity ``end`` (or before the tip), each > eps from the next."""
+    rest = sk.rest_positions()
+    stop = chain.index(end) if end is not None else len(chain)
+    goal = rest[end] if end is not None else tip
+    found: list[int] = []
+    for j in reversed(chain[:stop]):
+        if np.linalg.norm(goal - rest[j]) > eps:
+            found.append(j)
+            goal = rest[j]
+            if len(found) == 2:
+                return found[1], found[0]
+    raise MotionValueError(f"a {what} chain ({', '.join(sk.names[j] for j in chain)}) is too short to "
+                           "have two bones")  # fmt: skip
+
+
+# --- rest frames and the mapping ------------------------------------------------------------------
 
 
 def _subtree_tip(skeleton: Skeleton, joint: int, rest: NDArray, tips: NDArray) -> NDArray | None:
     """The rest point of ``joint``'s subtree (joints and end sites) farthest from it."""
     below = skeleton.descendants(joint)
-    pts = [rest[below], tips[np.isin(skeleton.end_site_parents, np.append(below, joint))]]
-    pts = np.concatenate(pts)
+    pts = np.concatenate([rest[below], tips[np.isin(skeleton.end_site_parents, np.append(below, joint))]])
     if len(pts) == 0:
         return None
     d = np.linalg.norm(pts - rest[joint], axis=1)
     return pts[int(np.argmax(d))] if d.max() > 1e-9 else None
+
+
+_CHILD = {"r_upper_arm": "r_lower_arm", "r_lower_arm": "r_hand", "l_upper_arm": "l_lower_arm",
+          "l_lower_arm": "l_hand", "r_upper_leg": "r_lower_leg", "r_lower_leg": "r_foot",
+          "l_upper_leg": "l_lower_leg", "l_lower_leg": "l_foot"}  # fmt: skip
 
 
 def _rest_frames(skeleton: Skeleton, mapping: Mapping[str, str]) -> dict[str, NDArray]:
@@ -141,7 +310,6 @@ def _rest_frames(skeleton: Skeleton, mapping: Mapping[str, str]) -> dict[str, ND
         raise MotionValueError("cannot tell the body's forward direction from the rest pose (hips or chest)")
     forward /= np.linalg.norm(forward)
     up /= np.linalg.norm(up)
-
     frames = {}
     for seg in mapping:
         if seg == "pelvis":
@@ -149,18 +317,18 @@ def _rest_frames(skeleton: Skeleton, mapping: Mapping[str, str]) -> dict[str, ND
         elif seg == "chest":
             bone = 0.5 * (at["r_upper_arm"] + at["l_upper_arm"]) - at["chest"]
         else:
-            child = {"r_upper_arm": "r_lower_arm", "r_lower_arm": "r_hand", "l_upper_arm": "l_lower_arm",
-                     "l_lower_arm": "l_hand", "r_upper_leg": "r_lower_leg", "r_lower_leg": "r_foot",
-                     "l_upper_leg": "l_lower_leg", "l_lower_leg": "l_foot"}.get(seg)  # fmt: skip
             j = skeleton.index(mapping[seg])
+            child = _CHILD.get(seg)
             own_tips = tips[skeleton.end_site_parents == j]
             if child in mapping:  # the next segment's joint: elbow, wrist, knee, ankle
                 bone = at[child] - at[seg]
             elif len(own_tips):  # the bone's own tip (OpenIA's wrists and ankles)
                 bone = own_tips[0] - at[seg]
-            else:  # a hand or foot: its farthest point (fingertips, toes)
+            else:  # a hand, foot or head: its farthest point (fingertips, toes, top of the head)
                 tip = _subtree_tip(skeleton, j, rest, tips)
                 bone = (tip - at[seg]) if tip is not None else at[seg] - at[_PARENT[seg]]
+        if np.linalg.norm(bone) < 1e-9:
+            raise MotionValueError(f"the {seg} bone ({mapping[seg]}) has no length in the rest pose")
         bone = bone / np.linalg.norm(bone)
         second = forward if abs(bone @ forward) < 0.9 else up
         x = second - (second @ bone) * bone
@@ -171,22 +339,25 @@ def _rest_frames(skeleton: Skeleton, mapping: Mapping[str, str]) -> dict[str, ND
 
 def to_humanoid(
     motion: Motion,
-    mapping: Mapping[str, str] | None = None,
+    mapping: Mapping[str, str] | str | Path | None = None,
     *,
     model: Humanoid | None = None,
     variant: str = "male",
     height: float | None = None,
-) -> Motion:
+    report: bool = False,
+) -> Motion | tuple[Motion, MappingReport]:
     """Map a motion onto the humanoid, preserving each mapped segment's global orientation.
 
     Parameters
     ----------
     motion : Motion
-        Any skeleton a built-in map fits (the humanoid's own, the OpenIA 10 bones, CMU BVH in both
-        naming styles) or one described by ``mapping``.
-    mapping : mapping of str to str, optional
-        Humanoid segment -> source joint name; it must name the trunk, arms and legs (hands, feet
-        and head are optional). Default: :func:`detect_mapping`.
+        Any skeleton: a built-in name map (:data:`SEGMENT_MAPS`) or the topology fallback finds
+        its segments, or ``mapping`` names them.
+    mapping : dict, str or Path, optional
+        A dict humanoid segment -> source joint (the trunk, arms and legs at least; hands, feet and
+        head optional), a built-in map's name (``"mixamo"``...), ``"topology"``, or a YAML mapping
+        file (:func:`~motionsphere.kinematics.mapping_files.load_mapping`) overriding the detected
+        map. Default: :func:`detect_mapping`.
     model : Humanoid, optional
         The target humanoid. Default: ``humanoid(variant, height)`` with a head when the source
         has one, and ``height`` estimated from the source's rest pose when not given.
@@ -194,16 +365,18 @@ def to_humanoid(
         Body variant when ``model`` is not given.
     height : float, optional
         Stature [m] when ``model`` is not given.
+    report : bool
+        Also return the :class:`MappingReport`.
 
     Returns
     -------
-    Motion
+    Motion, or (Motion, MappingReport)
         On the humanoid's skeleton. The root (pelvis, between the hips) follows the source's
         mid-hip point, scaled by the ratio of leg lengths so that stride and ground contact keep
-        their proportions.
+        their proportions. ``metadata["retargeted_from"]`` holds the map and how it was chosen.
     """
     src = motion.skeleton
-    mapping = detect_mapping(src) if mapping is None else _check_mapping(mapping, src)
+    mapping, method = _choose(src, mapping)
     if model is None:
         if height is None:
             height = _source_height(motion, mapping, variant)
@@ -214,8 +387,7 @@ def to_humanoid(
     a_src = _rest_frames(src, mapping)
     a_dst = _rest_frames(dst, {s: s for s in dst.names})  # every humanoid landmark exists
     g_src = motion.global_rotations
-    n = motion.num_frames
-    g = np.empty((n, dst.num_joints, 4))
+    g = np.empty((motion.num_frames, dst.num_joints, 4))
     for i, seg in enumerate(dst.names):
         if seg in mapping:
             align = quat_from_matrix(a_src[seg] @ a_dst[seg].T)
@@ -228,12 +400,12 @@ def to_humanoid(
 
     p_src = motion.global_positions
     hips = [src.index(mapping["r_upper_leg"]), src.index(mapping["l_upper_leg"])]
-    mid_hips = p_src[:, hips].mean(axis=1)
     scale = _leg_length(dst, _IDENTITY_MAP) / _leg_length(src, mapping)
     meta = {
         "humanoid": {"variant": model.variant, "height": model.height},
         "retargeted_from": {
             "mapping": dict(mapping),
+            "method": method,
             "source_joints": list(src.names),
             "root_scale": scale,
         },  # fmt: skip
@@ -241,17 +413,17 @@ def to_humanoid(
         "format": motion.metadata.get("format"),
         "warnings": list(motion.warnings),
     }
-    return Motion(dst, motion.fps, mid_hips * scale, local, metadata=meta)
+    out = Motion(dst, motion.fps, p_src[:, hips].mean(axis=1) * scale, local, metadata=meta)
+    return (out, mapping_report(src, mapping, method)) if report else out
 
 
 def _source_height(motion: Motion, mapping: Mapping[str, str], variant: str) -> float:
-    """Stature [m] recorded by the reader or a humanoid, else the rest pose's vertical extent."""
+    """Stature [m] recorded by the reader or a humanoid, else from the rest pose's leg length."""
     meta = motion.metadata
     recorded = (meta.get("humanoid") or {}).get("height") or meta.get("height")
     if recorded:
         return float(recorded)
-    # leg length (thigh + shank) is a steadier measure of stature than the top of
-    # a head end site; the humanoid's proportions turn it into a height
+    # leg length (thigh + shank) is a steadier measure of stature than the top of a head end site
     per_metre = _leg_length(humanoid(variant, 1.0).skeleton, _IDENTITY_MAP)
     return float(np.clip(_leg_length(motion.skeleton, mapping) / per_metre, 0.5, 2.5))
 

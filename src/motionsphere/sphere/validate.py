@@ -36,8 +36,7 @@ pass/fail :data:`THRESHOLDS` (override with ``thresholds=``):
 ``"bones"``    bone lengths constant (std/mean ≤ 1e-6);
 ``"jerk"``     reported only (no threshold unless ``thresholds={"jerk_mps3": ...}``).
 
-``"self"`` and ``"props"`` call :func:`motionsphere.constraints.check_contacts`; if that module
-cannot be imported they are reported as not run (``report.skipped``) and do not fail the report.
+``"self"`` and ``"props"`` call :func:`motionsphere.constraints.check_contacts` once for both.
 
 With ``calibration="first"`` or a frame number the trajectories are re-referenced (see
 :mod:`.trajectory`) but the KCA stays the anatomical one: this assumes the reference frame is the
