@@ -180,6 +180,8 @@ def _read(chunks, path, calibration, fps) -> Motion:
             raise FormatError(
                 f"not well-formed XML: {reason} (column {e.offset + 1})", line=e.lineno
             ) from None
+        except (LookupError, UnicodeError) as e:  # an XML declaration naming an unknown encoding
+            raise FormatError(f"cannot decode the file: {e}", line=1) from None
         return _build(r, path, calibration, fps)
     except FormatError as e:
         raise (e.located(path) if path is not None else e) from None
