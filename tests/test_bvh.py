@@ -415,7 +415,7 @@ def test_writer_default_layout_and_six_channels_when_translations_move():
 def test_writer_reorders_joints_depth_first():
     m = load_bvh(DATA / "arm.bvh", units="cm")
     sk = m.skeleton
-    # a skeleton in topological but not depth-first order: Hand after a second child of the root
+    # topological but not depth-first order: a second child of the root comes before the Wrist
     sk2 = ms.Skeleton(
         names=("Shoulder", "Elbow", "Other", "Wrist"),
         parents=np.array([-1, 0, 0, 1]),
@@ -441,7 +441,7 @@ def test_deep_nesting_is_fine():
         "MOTION",
         "Frames: 2",
         "Frame Time: 0.1",
-        " ".join(["1"] * depth) * 1,
+        " ".join(["1"] * depth),
         "0 " * depth,
     ]
     m = parse_bvh("\n".join(lines), units="m")
@@ -622,12 +622,13 @@ def test_missing_file_and_bad_options(tmp_path):
         load_bvh(DATA / "arm.bvh", units=-1.0)
 
 
-def test_load_with_an_unknown_option_lists_the_valid_ones():
+def test_load_with_an_unknown_option_lists_the_valid_ones(tmp_path):
     with pytest.raises(MotionError) as info:
         ms.load(DATA / "arm.bvh", unit="cm")
     assert "unit" in str(info.value) and "up" in str(info.value) and "units" in str(info.value)
     with pytest.raises(MotionError, match="rotation_order"):
-        ms.save(load_bvh(DATA / "arm.bvh", units="cm"), "/tmp/never-written.bvh", order="ZXY")
+        ms.save(load_bvh(DATA / "arm.bvh", units="cm"), tmp_path / "x.bvh", order="ZXY")
+    assert not (tmp_path / "x.bvh").exists()
 
 
 def test_save_does_not_replace_an_existing_file(tmp_path):

@@ -20,6 +20,10 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 
+MappingOption = Annotated[
+    str | None,
+    typer.Option(help="Segment map for --humanoid: a built-in name (cmu, mixamo...), topology, or YAML."),
+]
 OptionList = Annotated[
     list[str] | None,
     typer.Option("--option", "-O", help="Reader option KEY=VALUE (repeatable), e.g. -O units=cm -O fps=100."),
@@ -89,6 +93,7 @@ def convert(
     humanoid: Annotated[
         bool, typer.Option("--humanoid", help="Map onto the 14-segment humanoid first.")
     ] = False,
+    mapping: MappingOption = None,
     overwrite: Annotated[bool, typer.Option(help="Replace the target if it exists.")] = False,
     option: OptionList = None,
 ) -> None:
@@ -99,16 +104,16 @@ def convert(
     if source.resolve() == target.resolve():
         raise FileExists(f"{target} is the source file; write to another path")
     motion = load(source, **_parse_options(option))
-    if humanoid:
-        motion = to_humanoid(motion)
+    if humanoid or mapping:
+        motion = to_humanoid(motion, mapping)
     path = save(motion, target, overwrite=overwrite)
     typer.echo(f"wrote {path} ({motion.num_frames} frames, {motion.num_joints} joints, {motion.fps:g} Hz)")
 
 
-def _humanoid_motion(file: Path, option: list[str] | None):
+def _humanoid_motion(file: Path, option: list[str] | None, mapping: str | None = None):
     from . import load, to_humanoid
 
-    return to_humanoid(load(file, **_parse_options(option)))
+    return to_humanoid(load(file, **_parse_options(option)), mapping)
 
 
 @app.command()
@@ -117,12 +122,13 @@ def validate(
     as_json: Annotated[bool, typer.Option("--json", help="Print the report as JSON.")] = False,
     tolerance: Annotated[float, typer.Option(help="Allowed excursion outside a joint's area [deg].")] = 2.0,
     min_run: Annotated[int, typer.Option(help="Ignore violations shorter than this many frames.")] = 1,
+    mapping: MappingOption = None,
     option: OptionList = None,
 ) -> None:
     """Validate a motion on the Motion-Sphere and by position; exit code 1 when it violates."""
     from .sphere import validate as run
 
-    report = run(_humanoid_motion(file, option), tolerance_deg=tolerance, min_run=min_run)
+    report = run(_humanoid_motion(file, option, mapping), tolerance_deg=tolerance, min_run=min_run)
     typer.echo(json.dumps(report.to_dict(), indent=2) if as_json else str(report))
     if not report.ok:
         raise typer.Exit(1)
