@@ -146,3 +146,14 @@ def test_contacts_with_props(tmp_path: Path):
     assert "target" in json.dumps(report)
     props.write_text("[{")
     assert_user_error(run("contacts", str(unit), "--props", str(props)), str(props))
+
+
+def test_sphere_pictures(tmp_path: Path):
+    unit = DATA / "openia-unit-motions" / "right-arm" / "RHS_UM05.txt"
+    cases = ((["--bone", "r_lower_arm"], "a.png"), (["--limb", "right_arm"], "b.html"), ([], "c.pdf"))
+    for args, name in cases:
+        r = run("sphere", str(unit), *args, "-o", str(tmp_path / name))
+        assert r.returncode == 0, r.stderr
+        assert (tmp_path / name).stat().st_size > 10_000
+        assert (tmp_path / name).stat().st_mode & 0o044  # readable by others, like any plain file
+    assert_user_error(run("sphere", str(unit), "--bone", "tail", "-o", str(tmp_path / "x.png")), "tail")

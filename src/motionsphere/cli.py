@@ -155,6 +155,45 @@ def repair(
 
 
 @app.command()
+def sphere(
+    file: Annotated[Path, typer.Argument(help="A motion file (mapped onto the humanoid first).")],
+    out: Annotated[Path, typer.Option("--out", "-o", help="Picture to write: .png, .pdf, .svg or .html.")],
+    bone: Annotated[str | None, typer.Option(help="One bone, e.g. r_upper_arm.")] = None,
+    limb: Annotated[str | None, typer.Option(help="right_arm, left_arm, right_leg, left_leg, trunk.")] = None,
+    body: Annotated[bool, typer.Option("--body", help="The full-body sheet (the default).")] = False,
+    compare: Annotated[Path | None, typer.Option(help="A second motion overlaid in grey.")] = None,
+    legacy: Annotated[bool, typer.Option("--legacy", help="The authors' fixed forearm/shank areas.")] = False,
+    tolerance: Annotated[float, typer.Option(help="Excursion not marked as a violation [deg].")] = 2.0,
+    overwrite: Annotated[bool, typer.Option(help="Replace OUT if it exists.")] = False,
+    mapping: MappingOption = None,
+    option: OptionList = None,
+) -> None:
+    """Draw the Motion-Sphere of a bone, a limb or the whole body (PNG/PDF/SVG, or interactive HTML)."""
+    from .errors import MotionValueError
+
+    if bone and limb:
+        raise MotionValueError("give --bone or --limb, not both")
+    motion = _humanoid_motion(file, option, mapping)
+    other = None if compare is None else _humanoid_motion(compare, option, mapping)
+    common = {"compare": other, "mode": "legacy" if legacy else "limits", "tolerance_deg": tolerance,
+              "overwrite": overwrite}  # fmt: skip
+    if out.suffix.lower() in (".html", ".htm"):
+        from .sphere.render_html import render_html
+
+        path = render_html(motion, out, bone=bone, limb=limb, body=not (bone or limb), **common)
+    else:
+        from .sphere import render
+
+        if bone:
+            path = render.render_bone(motion, bone, out, **common)
+        elif limb:
+            path = render.render_limb(motion, limb, out, **common)
+        else:
+            path = render.render_body(motion, out, **common)
+    typer.echo(f"wrote {path}")
+
+
+@app.command()
 def contacts(
     file: Annotated[Path, typer.Argument(help="A motion file (mapped onto the humanoid first).")],
     props: Annotated[Path | None, typer.Option(help="JSON list of props (sphere, bar, box, ground).")] = None,
