@@ -19,6 +19,7 @@ from conftest import require_shared_data
 import motionsphere as ms
 from motionsphere.errors import FileExists, FormatError, MotionError, MotionValueError
 from motionsphere.sphere import render as R
+from motionsphere.sphere import scene as S
 from motionsphere.sphere.grid import cell_of
 
 ARM = ("openia-unit-motions", "right-arm", "RHS_UM05.txt")
@@ -67,32 +68,32 @@ def traj(points, twist=None, bone="r_upper_arm"):
 
 def test_view_basis_is_orthonormal_and_front_looks_from_plus_x():
     for view in ("front", "back", "left", "right", "top", "bottom", (1, 2, -3)):
-        b = R.view_basis(view)
+        b = S.view_basis(view)
         np.testing.assert_allclose(b @ b.T, np.eye(3), atol=1e-12)
         assert np.linalg.det(b) == pytest.approx(1.0)  # right, up, toward: right-handed
-    front = R.view_basis("front")
+    front = S.view_basis("front")
     np.testing.assert_allclose(front[2], [1, 0, 0])
     np.testing.assert_allclose(front[1], [0, 0, 1])
     np.testing.assert_allclose(front[0], [0, 1, 0])  # the body's left is on the viewer's right
     with pytest.raises(MotionValueError):
-        R.view_basis("sideways")
+        S.view_basis("sideways")
     with pytest.raises(MotionValueError):
-        R.view_basis((0, 0, 0))
+        S.view_basis((0, 0, 0))
 
 
 def test_visible_runs_are_cut_exactly_at_the_limb():
     t = np.linspace(0, 2 * np.pi, 361)
     circle = np.stack((np.cos(t), np.sin(t), np.zeros_like(t)), axis=1)  # the equator
-    runs = R.visible_runs(circle, (1.0, 0.0, 0.0))
+    runs = S.visible_runs(circle, (1.0, 0.0, 0.0))
     joined = np.vstack(runs)
     assert (joined @ [1, 0, 0] >= -1e-12).all()
     ends = np.vstack([r[[0, -1]] for r in runs])
     depth = ends @ [1, 0, 0]
     assert np.sort(np.abs(depth))[:2] == pytest.approx([0, 0], abs=1e-12)  # two ends on the limb
     np.testing.assert_allclose(np.linalg.norm(joined, axis=1), 1.0)
-    assert R.visible_runs(circle * [-1, 1, 1] * [1, 0, 1] + [-1, 0, 0], (1, 0, 0)) == []
+    assert S.visible_runs(circle * [-1, 1, 1] * [1, 0, 1] + [-1, 0, 0], (1, 0, 0)) == []
     front = arc()
-    assert len(R.visible_runs(front, (1, 0, 0))) == 1 and R.visible_runs(front, (-1, 0, 0)) == []
+    assert len(S.visible_runs(front, (1, 0, 0))) == 1 and S.visible_runs(front, (-1, 0, 0)) == []
 
 
 def naive_arrows(p, step=0.3):
@@ -110,47 +111,47 @@ def test_direction_arrows_follow_the_authors_chord_rule():
     rng = np.random.default_rng(3)
     walk = np.cumsum(rng.normal(scale=0.05, size=(300, 3)), axis=0) + [0, 0, -3]
     walk /= np.linalg.norm(walk, axis=1, keepdims=True)
-    idx, dirs = R.direction_arrows(walk)
+    idx, dirs = S.direction_arrows(walk)
     assert idx.tolist() == naive_arrows(walk)
     np.testing.assert_allclose(np.linalg.norm(dirs, axis=1), 1.0)
     # along a great circle at 1° per frame the chord 0.3 (17.25°) is passed every 18 frames
     t = np.radians(np.arange(100.0))
     great = np.stack((np.cos(t), np.sin(t), 0 * t), axis=1)
-    idx, dirs = R.direction_arrows(great)
+    idx, dirs = S.direction_arrows(great)
     assert idx.tolist() == [9, 27, 45, 63, 81, 94]
     assert (np.einsum("ij,ij->i", dirs, np.stack((-np.sin(t[idx]), np.cos(t[idx]), 0 * idx), 1)) > 0.99).all()
-    assert R.direction_arrows(great[:1])[0].size == 0
-    assert R.direction_arrows(np.repeat(great[:1], 5, axis=0))[0].size == 0  # no motion, no arrow
+    assert S.direction_arrows(great[:1])[0].size == 0
+    assert S.direction_arrows(np.repeat(great[:1], 5, axis=0))[0].size == 0  # no motion, no arrow
 
 
 def test_twist_colours_are_diverging_and_symmetric():
-    rgb = R.twist_rgb(np.radians([-90, 0, 90, 400]), 90.0)
-    stops = np.asarray(R.twist_stops())
+    rgb = S.twist_rgb(np.radians([-90, 0, 90, 400]), 90.0)
+    stops = np.asarray(S.twist_stops())
     np.testing.assert_allclose(rgb[0], stops[0])
     np.testing.assert_allclose(rgb[1], stops[len(stops) // 2])
     np.testing.assert_allclose(rgb[2], stops[-1])
     np.testing.assert_allclose(rgb[3], stops[-1])  # clipped
-    track = R.Track(arc(), twist=np.radians(np.linspace(-37, 20, 90)))
-    assert R.twist_limit([track]) == 45.0
+    track = S.Track(arc(), twist=np.radians(np.linspace(-37, 20, 90)))
+    assert S.twist_limit([track]) == 45.0
 
 
 def test_graticule_and_labels_agree_with_cell_of():
-    lines = R.graticule()
+    lines = S.graticule()
     pts = np.vstack([line for line, _ in lines])
     np.testing.assert_allclose(np.linalg.norm(pts, axis=1), 1.0)
     assert sum(m for _, m in lines) == 12 + 3  # 12 major meridians (30°), parallels -40, 0, 40
     for view in ("front", "back", "top"):
-        labels = R.grid_labels(R.view_basis(view)[2])
+        labels = S.grid_labels(S.view_basis(view)[2])
         assert labels
         for text, point in labels:
             cell = str(cell_of(point))
             assert cell == text or cell.startswith(text) or cell.endswith(text), (text, cell)
-    assert "32N" in [t for t, _ in R.grid_labels((1, 0, 0))]
+    assert "32N" in [t for t, _ in S.grid_labels((1, 0, 0))]
 
 
 def test_inside_raster_matches_the_exact_answer():
     cap = Cap((1, 0.3, -0.4), 50)
-    basis = R.view_basis("front")
+    basis = S.view_basis("front")
     fast = R.inside_raster(cap, basis, 200)
     c = (np.arange(200) + 0.5) / 200 * 2 - 1
     u, v = np.meshgrid(c, c)
@@ -161,26 +162,26 @@ def test_inside_raster_matches_the_exact_answer():
 
 
 def test_auto_views_tilt_towards_the_trajectory_and_keep_it_visible():
-    hanging = R.Track(arc(lat_deg=(-85, -60)))
-    (name_f, front), (name_b, back) = R.auto_views([hanging])
+    hanging = S.Track(arc(lat_deg=(-85, -60)))
+    (name_f, front), (name_b, back) = S.auto_views([hanging])
     assert front[2] < 0 and back[2] < 0 and "below" in name_f and "below" in name_b
-    overhead = R.Track(np.vstack((arc(lat_deg=(-89, -80)), arc(lat_deg=(80, 89)))))
-    (_, f2), (_, b2) = R.auto_views([overhead])
+    overhead = S.Track(np.vstack((arc(lat_deg=(-89, -80)), arc(lat_deg=(80, 89)))))
+    (_, f2), (_, b2) = S.auto_views([overhead])
     seen = (overhead.points @ f2 > 0) | (overhead.points @ b2 > 0)
     assert seen.all()
 
 
 def test_track_rejects_bad_arrays():
     with pytest.raises(MotionValueError):
-        R.Track(np.zeros((0, 3)))
+        S.Track(np.zeros((0, 3)))
     with pytest.raises(MotionValueError):
-        R.Track(np.zeros((4, 3)))
+        S.Track(np.zeros((4, 3)))
     with pytest.raises(MotionValueError):
-        R.Track(arc(), twist=np.zeros(3))
+        S.Track(arc(), twist=np.zeros(3))
     with pytest.raises(MotionValueError):
-        R.Track(arc(), violations=[500])
+        S.Track(arc(), violations=[500])
     with pytest.raises(MotionValueError):
-        R.Track(arc(), role="expert")
+        S.Track(arc(), role="expert")
 
 
 # --- pixels ---------------------------------------------------------------------------------------
@@ -212,41 +213,41 @@ def count(img, rgb, tol=6):
 
 
 def test_front_trajectory_shows_in_the_front_view_only():
-    track = R.Track(arc(), twist=None, beads=False)
-    scene = R.SphereScene((track,), region=None)
+    track = S.Track(arc(), twist=None, beads=False)
+    scene = S.SphereScene((track,), region=None)
     (front, back), _, _ = draw(scene)
-    assert count(front, R.PRIMARY_RGB) > 60
-    assert count(back, R.PRIMARY_RGB) == 0
+    assert count(front, S.PRIMARY_RGB) > 60
+    assert count(back, S.PRIMARY_RGB) == 0
     # and a trajectory on the far side is hidden in front
-    scene = R.SphereScene((R.Track(arc() * [-1, 1, 1], beads=False),))
+    scene = S.SphereScene((S.Track(arc() * [-1, 1, 1], beads=False),))
     (front, back), _, _ = draw(scene)
-    assert count(front, R.PRIMARY_RGB) == 0 and count(back, R.PRIMARY_RGB) > 60
+    assert count(front, S.PRIMARY_RGB) == 0 and count(back, S.PRIMARY_RGB) > 60
 
 
 def test_kca_colour_is_where_the_region_is():
-    scene = R.SphereScene((), region=Cap((1, 0, 0), 40))
+    scene = S.SphereScene((), region=Cap((1, 0, 0), 40))
     (front, back), _, _ = draw(scene)
     h, w = front.shape[:2]
     centre = front[h // 2 - 3 : h // 2 + 3, w // 2 - 3 : w // 2 + 3]
-    assert count(centre, R.KCA_RGB, 2) == centre.shape[0] * centre.shape[1]
-    assert count(back, R.KCA_RGB, 2) == 0  # the cap is all on the front hemisphere
-    assert count(back, R.KUA_RGB, 2) > 0.5 * h * w
+    assert count(centre, S.KCA_RGB, 2) == centre.shape[0] * centre.shape[1]
+    assert count(back, S.KCA_RGB, 2) == 0  # the cap is all on the front hemisphere
+    assert count(back, S.KUA_RGB, 2) > 0.5 * h * w
     # the KCA covers about the cap's projected share of the disc: sin²(40°) of its area
-    share = count(front, R.KCA_RGB, 2) / (count(front, R.KCA_RGB, 2) + count(front, R.KUA_RGB, 2))
+    share = count(front, S.KCA_RGB, 2) / (count(front, S.KCA_RGB, 2) + count(front, S.KUA_RGB, 2))
     assert share == pytest.approx(np.sin(np.radians(40)) ** 2, abs=0.05)
 
 
 def test_violating_frame_gets_a_red_ring_at_its_position():
     points = arc()
-    plain = R.SphereScene((R.Track(points, twist=np.zeros(len(points))),))
-    ringed = R.SphereScene((R.Track(points, twist=np.zeros(len(points)), violations=[45]),))
+    plain = S.SphereScene((S.Track(points, twist=np.zeros(len(points))),))
+    ringed = S.SphereScene((S.Track(points, twist=np.zeros(len(points)), violations=[45]),))
     (a, _), axes, fig = draw(plain)
     (b, _), _, _ = draw(ringed)
-    assert count(a, R.VIOLATION_RGB, 10) == 0
-    assert count(b, R.VIOLATION_RGB, 10) > 10
+    assert count(a, S.VIOLATION_RGB, 10) == 0
+    assert count(b, S.VIOLATION_RGB, 10) > 10
     diff = np.abs(a.astype(int) - b.astype(int)).max(axis=-1) > 30
     rows, cols = np.nonzero(diff)
-    basis = R.view_basis("front")
+    basis = S.view_basis("front")
     x, y = points[45] @ basis[:2].T
     px, py = axes[0].transData.transform((x, y)) - axes[0].get_window_extent().extents[:2]
     h = a.shape[0]
@@ -254,16 +255,16 @@ def test_violating_frame_gets_a_red_ring_at_its_position():
 
 
 def test_comparison_is_drawn_in_grey_with_magenta_arrows():
-    scene = R.scene_from_trajectories([traj(arc())], None, compare=[traj(arc(lat_deg=(-20, 40)))])
+    scene = S.scene_from_trajectories([traj(arc())], None, compare=[traj(arc(lat_deg=(-20, 40)))])
     assert [t.role for t in scene.tracks] == ["primary", "compare"]
     (front, _), _, _ = draw(scene)
-    assert count(front, R.COMPARE_RGB[0], 4) > 50
-    assert count(front, R.COMPARE_ARROW_RGB, 10) > 5
+    assert count(front, S.COMPARE_RGB[0], 4) > 50
+    assert count(front, S.COMPARE_ARROW_RGB, 10) > 5
 
 
 def test_scene_violations_default_to_the_frames_outside_the_region():
     points = arc(lon_deg=(-60, 60))
-    scene = R.scene_from_trajectories([traj(points)], Cap((1, 0, 0), 45), tol=0.0)
+    scene = S.scene_from_trajectories([traj(points)], Cap((1, 0, 0), 45), tol=0.0)
     inside = points @ [1, 0, 0] >= np.cos(np.radians(45))
     assert scene.tracks[0].violations.tolist() == np.flatnonzero(~inside).tolist()
     assert scene.boundaries and "outside the KCA" in scene.note
@@ -273,7 +274,7 @@ def test_scene_violations_default_to_the_frames_outside_the_region():
 
 
 def synthetic_scene():
-    return R.scene_from_trajectories(
+    return S.scene_from_trajectories(
         [traj(arc())], Cap((1, 0, -0.5), 60), compare=[traj(arc(lon_deg=(0, 50)))]
     )
 
@@ -319,8 +320,8 @@ def test_bad_paths_and_extensions_are_motion_errors(tmp_path):
 
 def test_renderers_do_not_import_their_libraries_until_used():
     code = (
-        "import sys, motionsphere, motionsphere.sphere.render, motionsphere.sphere.render_html, "
-        "motionsphere.sphere.render_viser; "
+        "import sys, motionsphere, motionsphere.sphere.render, motionsphere.sphere.scene, "
+        "motionsphere.sphere.render_html, motionsphere.sphere.render_viser; "
         "print([m for m in ('matplotlib', 'plotly', 'viser') if m in sys.modules])"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
@@ -343,7 +344,7 @@ def leg():
 def test_bone_scene_of_a_real_motion_matches_validate(leg):
     from motionsphere.sphere import trajectories, validate
 
-    scene = R.bone_scene(leg, "r_lower_leg")
+    scene = S.bone_scene(leg, "r_lower_leg")
     (track,) = scene.tracks
     report = validate(leg, checks=("sphere",))
     assert track.violations.tolist() == report.bones["r_lower_leg"].frames.tolist()
@@ -372,11 +373,11 @@ def test_render_bone_limb_and_body_of_real_motions(tmp_path, arm, leg):
         R.render_bone(arm, "r_upper_arm", tmp_path / "tol.png", tolerance_deg=-1)
     with pytest.raises(FileExists):  # refused before anything is drawn
         R.render_bone(arm, "r_upper_arm", bone)
-    legacy = R.bone_scene(leg, "r_lower_leg", mode="legacy")
+    legacy = S.bone_scene(leg, "r_lower_leg", mode="legacy")
     assert legacy.region.kind == "lune" and legacy.tol == 0.0 and legacy.boundaries
-    scenes = R.body_scenes(arm)
+    scenes = S.body_scenes(arm)
     assert [s.title for s in scenes] == ["right arm", "left arm", "right leg", "left leg", "trunk"]
-    assert [t.color for t in scenes[0].tracks] == list(R.LIMB_RGB["right_arm"])
+    assert [t.color for t in scenes[0].tracks] == list(S.LIMB_RGB["right_arm"])
 
 
 def test_html_page_is_self_contained_and_holds_the_data(tmp_path, arm):

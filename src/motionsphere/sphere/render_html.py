@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import FileExists, FormatError, MotionError, MotionValueError
-from .render import (
+from .scene import (
     ARROW_RGB,
     COMPARE_ARROW_RGB,
     KCA_RGB,

@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import MotionError, MotionValueError
-from .render import (
+from .scene import (
     ARROW_RGB,
     COMPARE_ARROW_RGB,
     DEFAULT_TOL,
