@@ -118,73 +118,46 @@ def _displace(
     return out, None
 
 
-def _rotate_joint_layer(
-    motion,
-    *,
-    frame,
-    joint,
-    dof,
-    angle,
-    scope="range",
-    keys=None,
-    window=None,
-    falloff="smooth",
-    limits="humanoid",
-    degrees=False,
-    model=None,
-):
-    """Turn a joint at one frame and spread the change over a scope (FK + displacement layer)."""
+def _layered(pose_edit: Callable[..., Any], doc: str) -> Callable[..., Any]:
+    """An operation that runs the FK edit ``pose_edit`` at one frame and spreads it over a scope."""
 
-    def edit(one: Motion):
-        return rotate_joint(
-            one, joint, dof, angle, limits=limits, degrees=degrees, model=model, return_info=True
+    def op(
+        motion,
+        *,
+        frame,
+        scope="range",
+        keys=None,
+        window=None,
+        falloff="smooth",
+        limits="humanoid",
+        degrees=False,
+        model=None,
+        **params,
+    ):
+        def edit(one: Motion):
+            return pose_edit(one, **params, limits=limits, degrees=degrees, model=model, return_info=True)
+
+        return edit_with_layer(
+            motion,
+            frame,
+            edit,
+            scope=scope,
+            keys=keys,
+            window=window,
+            falloff=falloff,
+            limits=limits,
+            model=model,
+            return_info=True,
         )
 
-    return edit_with_layer(
-        motion,
-        frame,
-        edit,
-        scope=scope,
-        keys=keys,
-        window=window,
-        falloff=falloff,
-        limits=limits,
-        model=model,
-        return_info=True,
-    )
+    op.__doc__ = doc
+    return op
 
 
-def _set_dofs_layer(
-    motion,
-    *,
-    frame,
-    joint,
-    values,
-    scope="range",
-    keys=None,
-    window=None,
-    falloff="smooth",
-    limits="humanoid",
-    degrees=False,
-    model=None,
-):
-    """Set DoF values at one frame and spread the change over a scope."""
-
-    def edit(one: Motion):
-        return set_dofs(one, joint, values, limits=limits, degrees=degrees, model=model, return_info=True)
-
-    return edit_with_layer(
-        motion,
-        frame,
-        edit,
-        scope=scope,
-        keys=keys,
-        window=window,
-        falloff=falloff,
-        limits=limits,
-        model=model,
-        return_info=True,
-    )
+_rotate_joint_layer = _layered(
+    rotate_joint, "Turn a joint at one frame and spread the change over a scope (FK + displacement layer)."
+)
+_set_dofs_layer = _layered(set_dofs, "Set DoF values at one frame and spread the change over a scope.")
 
 
 def _reach(motion, *, effector, targets, frames=None, limits="humanoid", model=None, **options):
