@@ -245,6 +245,18 @@ def demo(
     typer.echo(f"next: motionsphere info {written[0]}")
 
 
+def _register_command_groups() -> None:
+    import importlib
+
+    from .commands import MODULES
+
+    for name in MODULES:
+        importlib.import_module(f".commands.{name}", __package__).register(app)
+
+
+_register_command_groups()
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point: run the app, turning motionsphere's own errors into one line and exit code 2.
 
