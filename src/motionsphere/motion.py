@@ -14,8 +14,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import MotionValueError, QuaternionError
-from .kinematics.fk import forward_kinematics
-from .rotations import check_quaternions, quat_apply
+from .kinematics.fk import forward_kinematics, rotate_component_major
+from .rotations import check_quaternions
 from .skeleton import Skeleton, frozen_array
 
 __all__ = ["Motion"]
@@ -177,8 +177,14 @@ class Motion:
     def end_site_positions(self) -> NDArray[np.float64]:
         """World position of every end site per frame (F, E, 3) [m]."""
         sk = self.skeleton
-        p = sk.end_site_parents
-        out = self.global_positions[:, p] + quat_apply(self.global_rotations[:, p], sk.end_site_offsets)
+        # component-major (J, ·, F), the layout FK computes in: each component a contiguous row
+        g_pos = self.global_positions.transpose(1, 2, 0)
+        g_rot = self.global_rotations.transpose(1, 2, 0)
+        out = np.empty((sk.end_site_parents.size, 3, self.num_frames))
+        for e, (p, offset) in enumerate(zip(sk.end_site_parents, sk.end_site_offsets, strict=True)):
+            rotate_component_major(g_rot[p], offset[:, None], out[e])
+            out[e] += g_pos[p]
+        out = out.transpose(2, 0, 1)
         out.setflags(write=False)
         return out
 

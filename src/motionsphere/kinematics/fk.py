@@ -5,9 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from ..rotations import quat_apply, quat_multiply
-
-__all__ = ["forward_kinematics"]
+__all__ = ["forward_kinematics", "rotate_component_major"]
 
 
 def forward_kinematics(
@@ -39,21 +37,48 @@ def forward_kinematics(
     global_positions : ndarray, shape (F, J, 3) [m]
     """
     n_frames, n_joints = local_rotations.shape[:2]
-    # joint-major buffers keep each joint's frames contiguous for the per-joint products
-    g_rot = np.empty((n_joints, n_frames, 4))
-    g_pos = np.empty((n_joints, n_frames, 3))
+    # component-major buffers (J, 4, F) and (J, 3, F): every component of every joint is one
+    # contiguous row, which is what the elementwise products below run fastest on
+    g_rot = np.empty((n_joints, 4, n_frames))
+    g_pos = np.empty((n_joints, 3, n_frames))
+    offsets = np.asarray(offsets, dtype=np.float64)
     for j in range(n_joints):
         if j == 0 and root_positions is not None:
-            t = root_positions
+            t = root_positions.T
         elif joint_translations is not None:
-            t = joint_translations[:, j]
+            t = joint_translations[:, j].T
         else:
-            t = offsets[j]
+            t = offsets[j][:, None]
+        q = local_rotations[:, j].T
         p = parents[j]
         if p < 0:
-            g_rot[j] = local_rotations[:, j]
+            g_rot[j] = q
             g_pos[j] = t
-        else:
-            g_rot[j] = quat_multiply(g_rot[p], local_rotations[:, j])
-            g_pos[j] = g_pos[p] + quat_apply(g_rot[p], t)
-    return np.ascontiguousarray(g_rot.transpose(1, 0, 2)), np.ascontiguousarray(g_pos.transpose(1, 0, 2))
+            continue
+        _compose(g_rot[p], np.ascontiguousarray(q), g_rot[j])
+        rotate_component_major(g_rot[p], t, g_pos[j])
+        g_pos[j] += g_pos[p]
+    # (F, J, ·) views of the buffers: a copy would double the peak memory and the time
+    return g_rot.transpose(2, 0, 1), g_pos.transpose(2, 0, 1)
+
+
+def _compose(a: NDArray[np.float64], b: NDArray[np.float64], out: NDArray[np.float64]) -> None:
+    """Hamilton product of component-major quaternions (4, F) into ``out`` (4, F)."""
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    out[0] = aw * bw - ax * bx - ay * by - az * bz
+    out[1] = aw * bx + ax * bw + ay * bz - az * by
+    out[2] = aw * by - ax * bz + ay * bw + az * bx
+    out[3] = aw * bz + ax * by - ay * bx + az * bw
+
+
+def rotate_component_major(q: NDArray[np.float64], v: NDArray[np.float64], out: NDArray[np.float64]) -> None:
+    """Rotate component-major vectors ``v`` (3, F) or (3, 1) by quaternions ``q`` (4, F) into ``out``."""
+    w, ux, uy, uz = q
+    vx, vy, vz = v
+    tx = 2.0 * (uy * vz - uz * vy)
+    ty = 2.0 * (uz * vx - ux * vz)
+    tz = 2.0 * (ux * vy - uy * vx)
+    out[0] = vx + w * tx + (uy * tz - uz * ty)
+    out[1] = vy + w * ty + (uz * tx - ux * tz)
+    out[2] = vz + w * tz + (ux * ty - uy * tx)
