@@ -7,6 +7,9 @@ Every function takes and returns immutable :class:`~motionsphere.Motion` values.
   intra-frame and full-frame edits spread smoothly in time).
 * :mod:`.keyframes` — :class:`Keyframe`, :func:`capture`, :func:`build_motion`,
   :func:`compose_from_scratch` (SLERP or C² spline with fast/medium/slow intermediate frames).
+* :mod:`.ops` — whole-motion operations: :func:`trim`, :func:`join`, :func:`insert_frames`,
+  :func:`remove_frames`, :func:`duplicate`, :func:`resample`, :func:`mirror`, :func:`mirror_limb`,
+  :func:`blend`, :func:`reverse`.
 * :mod:`.session` — :class:`EditSession` (undo/redo, replayable JSON history, autosave, recovery).
 """
 
@@ -23,7 +26,20 @@ from .keyframes import (
     rekey,
 )
 from .layers import FALLOFFS, SCOPES, Layer, apply_layers, displace, edit_with_layer
-from .session import OPERATIONS, EditSession, load_history
+from .ops import (
+    SPEEDS,
+    blend,
+    duplicate,
+    insert_frames,
+    join,
+    mirror,
+    mirror_limb,
+    remove_frames,
+    resample,
+    reverse,
+    trim,
+)
+from .session import OPERATIONS, EditSession, MotionSources, load_history
 
 __all__ = [
     "EASINGS",
@@ -31,24 +47,36 @@ __all__ = [
     "INTERMEDIATE",
     "OPERATIONS",
     "SCOPES",
+    "SPEEDS",
     "EditInfo",
     "EditSession",
     "InvalidDoF",
     "Keyframe",
     "Layer",
+    "MotionSources",
     "apply_layers",
+    "blend",
     "build_motion",
     "capture",
     "compose_from_scratch",
     "displace",
+    "duplicate",
     "edit_with_layer",
     "frame_indices",
+    "insert_frames",
     "interpolate_keyframes",
+    "join",
     "joint_dofs",
     "load_history",
+    "mirror",
+    "mirror_limb",
     "motion_from_keyframes",
     "move_root",
     "rekey",
+    "remove_frames",
+    "resample",
+    "reverse",
     "rotate_joint",
     "set_dofs",
+    "trim",
 ]

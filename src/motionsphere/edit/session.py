@@ -17,7 +17,7 @@ import json
 import math
 import warnings
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
@@ -29,11 +29,12 @@ from ..humanoid import Humanoid
 from ..io.registry import atomic_write
 from ..motion import Motion
 from ..skeleton import Skeleton
+from . import ops
 from .fk import frame_indices, move_root, rotate_joint, set_dofs
 from .keyframes import rekey
 from .layers import Layer, displace, edit_with_layer
 
-__all__ = ["OPERATIONS", "EditSession", "Operation", "load_history"]
+__all__ = ["OPERATIONS", "EditSession", "MotionSources", "Operation", "load_history"]
 
 _HISTORY_FORMAT = "motionsphere-history"
 _SESSION_FORMAT = "motionsphere-session"
@@ -53,7 +54,9 @@ class Operation:
     @property
     def parameters(self) -> tuple[str, ...]:
         """The parameters a record may give (``model`` comes from the session)."""
-        return tuple(p for p in inspect.signature(self.fn).parameters if p not in ("motion", "model"))
+        return tuple(
+            p for p in inspect.signature(self.fn).parameters if p not in ("motion", "model", "sources")
+        )
 
     @property
     def doc(self) -> str:
@@ -240,6 +243,175 @@ def _call(fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
     return fn(*args, **kwargs)
 
 
+# --- whole-motion operations (edit/ops.py) -------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class MotionSources:
+    """Where the motion references in operation parameters (``join``'s ``other``...) are found.
+
+    A reference is a string:
+
+    * ``"self"`` — the motion the operation is applied to;
+    * a name in ``named`` (a scenario's ``motions:`` entries);
+    * ``"library:<id>"`` — ``library.get(id)`` (a :class:`motionsphere.Library` or any object with
+      ``get(id) -> Motion``);
+    * a file path, absolute or relative to ``base_dir`` (the scenario's folder) and then to
+      ``data_root``; read with :func:`motionsphere.load` (``load_options``) and mapped onto the
+      humanoid of the motion being edited when its skeleton is another one.
+    """
+
+    base_dir: Path | None = None
+    data_root: Path | None = None
+    library: Any = None
+    named: Mapping[str, Motion] = field(default_factory=lambda: MappingProxyType({}))
+    load_options: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
+
+    def candidates(self, ref: str) -> list[Path]:
+        """The file paths a reference may mean, in the order they are tried."""
+        path = Path(ref).expanduser()
+        if path.is_absolute():
+            return [path]
+        roots = [r for r in (self.base_dir, self.data_root) if r is not None]
+        return [Path(r) / path for r in roots] or [path]
+
+    def resolve(self, ref: Any, current: Motion | None = None, *, what: str = "motion") -> Motion:
+        """The Motion a reference names (see the class docstring); MotionValueError if none."""
+        if isinstance(ref, Motion):
+            return ref
+        if not isinstance(ref, str) or not ref.strip():
+            raise MotionValueError(
+                f"{what} must name a motion (a path, library:<id>, or a name), got {ref!r}"
+            )
+        if ref == "self":
+            if current is None:
+                raise MotionValueError(f"{what}: 'self' has no motion here")
+            return current
+        if ref in self.named:
+            return self.named[ref]
+        if ref.startswith("library:"):
+            if self.library is None:
+                raise MotionValueError(f"{what} {ref!r} names a library entry, but no library was given")
+            found = self.library.get(ref[len("library:") :])
+            if not isinstance(found, Motion):
+                raise MotionValueError(f"{what} {ref!r}: the library returned {type(found).__name__}")
+            return _on_rig_of(found, current)
+        tried = self.candidates(ref)
+        for path in tried:
+            if path.is_file():
+                from ..io import load
+
+                return _on_rig_of(load(path, **dict(self.load_options)), current)
+        raise MotionValueError(
+            f"{what} {ref!r} not found (tried {', '.join(str(p) for p in tried)}); give a path relative "
+            "to the scenario or the data root, library:<id>, or a motion name"
+        )
+
+
+def _on_rig_of(motion: Motion, current: Motion | None) -> Motion:
+    """``motion`` on the same humanoid as ``current`` (mapped with ``to_humanoid`` when needed)."""
+    if current is None or motion.skeleton.same_hierarchy(current.skeleton):
+        if current is None or np.allclose(motion.skeleton.offsets, current.skeleton.offsets, atol=1e-9):
+            return motion
+    from ..kinematics.retarget import to_humanoid
+    from .fk import humanoid_of
+
+    return to_humanoid(motion, model=humanoid_of(current))
+
+
+def _sources(sources: MotionSources | None) -> MotionSources:
+    return MotionSources() if sources is None else sources
+
+
+def _trim(motion, *, start=0, stop=None, model=None):
+    """Keep frames ``[start, stop)`` (:func:`~motionsphere.edit.ops.trim`)."""
+    return ops.trim(motion, start, stop), None
+
+
+def _remove_frames(motion, *, start, stop=None, model=None):
+    """Remove frames ``[start, stop)`` (:func:`~motionsphere.edit.ops.remove_frames`)."""
+    return ops.remove_frames(motion, start, stop), None
+
+
+def _insert_frames(motion, *, at, chunk, start=None, stop=None, model=None, sources=None):
+    """Insert the frames ``[start, stop)`` of the motion ``chunk`` (a reference) before frame ``at``."""
+    other = _sources(sources).resolve(chunk, motion, what="chunk")
+    if start is not None or stop is not None:
+        other = ops.trim(other, start, stop)
+    return ops.insert_frames(motion, at, other), None
+
+
+def _join(motion, *, other, blend_frames=0, align="position_heading", start=None, stop=None, model=None,
+          sources=None):  # fmt: skip
+    """Append the motion ``other`` (a reference; optionally its frames ``[start, stop)``), aligned and
+    blended at the seam (:func:`~motionsphere.edit.ops.join`)."""
+    second = _sources(sources).resolve(other, motion, what="other")
+    if start is not None or stop is not None:
+        second = ops.trim(second, start, stop)
+    return ops.join(motion, second, blend_frames=blend_frames, align=align), None
+
+
+def _duplicate(motion, *, start, stop=None, times=1, pingpong=False, model=None):
+    """Repeat a pose or a chunk (:func:`~motionsphere.edit.ops.duplicate`)."""
+    return ops.duplicate(motion, start, stop, times=times, pingpong=pingpong), None
+
+
+def _resample(motion, *, num_frames=None, speed=None, fps=None, model=None):
+    """Change the speed or frame rate (:func:`~motionsphere.edit.ops.resample`)."""
+    return ops.resample(motion, num_frames, speed=speed, fps=fps), None
+
+
+def _mirror(motion, *, plane="world", pairs=None, model=None):
+    """Mirror the whole body across the sagittal plane (:func:`~motionsphere.edit.ops.mirror`)."""
+    return ops.mirror(motion, plane=plane, pairs=pairs), None
+
+
+def _mirror_limb(motion, *, limb, frames=None, shift=0, pairs=None, model=None):
+    """Copy a limb's motion, mirrored, onto the opposite limb (:func:`~motionsphere.edit.ops.mirror_limb`)."""
+    return ops.mirror_limb(motion, limb, frames=frames, shift=shift, pairs=pairs), None
+
+
+def _blend(motion, *, other, weight=0.5, joints=None, match_length=False, model=None, sources=None):
+    """Blend with the motion ``other`` (a reference) by weight and segment mask
+    (:func:`~motionsphere.edit.ops.blend`)."""
+    second = _sources(sources).resolve(other, motion, what="other")
+    return ops.blend(motion, second, weight, joints=joints, match_length=match_length), None
+
+
+def _reverse(motion, *, model=None):
+    """Play the motion backwards (:func:`~motionsphere.edit.ops.reverse`)."""
+    return ops.reverse(motion), None
+
+
+def _project_limits(motion, *, frames=None, model=None):
+    """Bring every joint inside its limits (the nearest allowed rotation) on some frames."""
+    from ..kinematics.limits import JointLimits
+    from .fk import humanoid_of
+
+    limits = JointLimits.from_humanoid(humanoid_of(motion, model))
+    idx = frame_indices(motion, frames)
+    rot = np.array(motion.local_rotations)
+    rot[idx] = limits.project(rot[idx])
+    return motion.replace(local_rotations=rot), None
+
+
+def _fixed_feet(motion, *, step, model=None, sources=None):
+    """Run one recorded step (``{"op", "params"}``) in fixed-foot mode: afterwards both feet are
+    pinned where they were before it, on every frame, by two-bone IK."""
+    from ..kinematics.ik import fixed_feet
+
+    if not isinstance(step, Mapping) or set(step) - {"op", "params"} or "op" not in step:
+        raise MotionValueError(f'fixed_feet: step must be {{"op": name, "params": {{...}}}}, got {step!r}')
+    inner = _operation(step["op"])
+    edited, info = _run(inner, motion, dict(step.get("params", {})), model, sources)
+    if edited.num_frames != motion.num_frames:
+        raise MotionValueError(
+            f"fixed_feet: the step {inner.name!r} changes the frame count; run it free-foot"
+        )
+    pinned, _ = fixed_feet(edited, motion, model=model)
+    return pinned, info
+
+
 #: Every operation a session can record, by name (read-only).
 OPERATIONS: Mapping[str, Operation] = MappingProxyType(
     {
@@ -255,6 +427,18 @@ OPERATIONS: Mapping[str, Operation] = MappingProxyType(
             Operation("reach_layer", _reach_layer),
             Operation("layer", _layer),
             Operation("rekey", _rekey),
+            Operation("trim", _trim),
+            Operation("remove_frames", _remove_frames),
+            Operation("insert_frames", _insert_frames),
+            Operation("join", _join),
+            Operation("duplicate", _duplicate),
+            Operation("resample", _resample),
+            Operation("mirror", _mirror),
+            Operation("mirror_limb", _mirror_limb),
+            Operation("blend", _blend),
+            Operation("reverse", _reverse),
+            Operation("project_limits", _project_limits),
+            Operation("fixed_feet", _fixed_feet),
         )
     }
 )
@@ -268,10 +452,17 @@ def _operation(name: Any) -> Operation:
 
 
 def _run(
-    op: Operation, motion: Motion, params: Mapping[str, Any], model: Humanoid | None
+    op: Operation,
+    motion: Motion,
+    params: Mapping[str, Any],
+    model: Humanoid | None,
+    sources: MotionSources | None = None,
 ) -> tuple[Motion, Any]:
+    if "sources" in params:
+        raise MotionValueError(f"operation {op.name!r}: 'sources' is not a parameter")
+    extra = {"sources": sources} if "sources" in inspect.signature(op.fn).parameters else {}
     try:
-        inspect.signature(op.fn).bind(motion, model=model, **params)
+        inspect.signature(op.fn).bind(motion, model=model, **params, **extra)
     except TypeError:
         given = sorted(set(params) - set(op.parameters)) if "options" not in op.parameters else []
         sig = inspect.signature(op.fn).parameters
@@ -285,7 +476,7 @@ def _run(
         raise MotionValueError(
             f"operation {op.name!r}: {what}; it takes {', '.join(op.parameters)}"
         ) from None
-    out = op.fn(motion, model=model, **params)
+    out = op.fn(motion, model=model, **params, **extra)
     if not (isinstance(out, tuple) and len(out) == 2 and isinstance(out[0], Motion)):
         raise MotionValueError(f"operation {op.name!r} did not return (Motion, info)")  # pragma: no cover
     return out
@@ -386,6 +577,9 @@ class EditSession:
         with :meth:`recover` or delete it.
     model : Humanoid, optional
         The humanoid the operations use (default: rebuilt from the motion's metadata).
+    sources : MotionSources, optional
+        Where the motion references of ``join``, ``blend`` and ``insert_frames`` are found (file
+        paths relative to a folder, ``library:<id>`` entries, named motions).
 
     Examples
     --------
@@ -403,6 +597,7 @@ class EditSession:
         source: str | Path | None = None,
         autosave: bool | str | Path | None = None,
         model: Humanoid | None = None,
+        sources: MotionSources | None = None,
     ) -> None:
         if not isinstance(motion, Motion):
             raise MotionValueError(f"an EditSession edits a Motion, got {type(motion).__name__}")
@@ -411,6 +606,7 @@ class EditSession:
         self._infos: list[Any] = [None]
         self._pos = 0
         self.model = model
+        self.sources = sources
         self.source = None if source is None else Path(source)
         self.side_file = self._side_file(autosave)
         if self.side_file is not None:
@@ -479,7 +675,7 @@ class EditSession:
         """
         operation = _operation(op)
         text = _record(operation.name, params)
-        motion, info = _run(operation, self.motion, json.loads(text)["params"], self.model)
+        motion, info = _run(operation, self.motion, json.loads(text)["params"], self.model, self.sources)
         del self._states[self._pos + 1 :], self._records[self._pos :], self._infos[self._pos + 1 :]
         self._states.append(motion)
         self._records.append(text)
@@ -518,22 +714,31 @@ class EditSession:
         history: Iterable[Mapping[str, Any]] | str | Path,
         *,
         model: Humanoid | None = None,
+        sources: MotionSources | None = None,
     ) -> Motion:
-        """Run recorded steps on ``motion`` and return the result (a history list or a saved file)."""
+        """Run recorded steps on ``motion`` and return the result (a history list or a saved file).
+
+        ``sources`` resolves the motion references of ``join``/``blend``/``insert_frames``.
+        """
         records = load_history(history) if isinstance(history, str | Path) else list(history)
         for i, r in enumerate(records):
             if not isinstance(r, Mapping) or "op" not in r:
                 raise MotionValueError(f'history record {i} is not {{"op": name, "params": {{...}}}}: {r!r}')
             operation = _operation(r["op"])
             params = json.loads(_record(operation.name, r.get("params", {})))["params"]
-            motion, _ = _run(operation, motion, params, model)
+            motion, _ = _run(operation, motion, params, model, sources)
         return motion
 
     # --- autosave and recovery --------------------------------------------------------------------
 
     @classmethod
     def recover(
-        cls, side_file: str | Path, *, model: Humanoid | None = None, autosave: bool = True
+        cls,
+        side_file: str | Path,
+        *,
+        model: Humanoid | None = None,
+        autosave: bool = True,
+        sources: MotionSources | None = None,
     ) -> EditSession:
         """Restore a session from its autosave side file (``<source>.session.json``).
 
@@ -568,7 +773,7 @@ class EditSession:
             raise FormatError(f"cannot read the session's motions: {e}", path=npz) from None
         base, current = _motion_from(arrays, "base_"), _motion_from(arrays, "current_")
         records = info.get("history", [])
-        session = cls(base, source=info.get("source"), model=model)
+        session = cls(base, source=info.get("source"), model=model, sources=sources)
         try:
             for r in records:
                 operation = _operation(r["op"])
@@ -584,7 +789,7 @@ class EditSession:
                 f"{side}: could not replay the history ({e}); recovered the last saved motion without undo",
                 stacklevel=2,
             )
-            session = cls(current, source=info.get("source"), model=model)
+            session = cls(current, source=info.get("source"), model=model, sources=sources)
         if autosave:
             session.side_file = side
             session._autosave()
@@ -598,7 +803,7 @@ class EditSession:
         self.side_file = None
 
     def _push(self, operation: Operation, text: str) -> None:
-        motion, info = _run(operation, self.motion, json.loads(text)["params"], self.model)
+        motion, info = _run(operation, self.motion, json.loads(text)["params"], self.model, self.sources)
         self._states.append(motion)
         self._records.append(text)
         self._infos.append(info)
