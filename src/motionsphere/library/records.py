@@ -136,7 +136,8 @@ class Provenance:
         by_id = {r.id: r for r in self.records}
         lines: list[str] = []
 
-        def walk(rid: str | None, h: str, indent: str) -> None:
+        def walk(rid: str | None, h: str, level: int) -> None:
+            indent = "  " * level + ("<- " if level else "")
             if rid is None:
                 lines.append(f"{indent}(removed motion {h[:12]})")
                 return
@@ -148,9 +149,9 @@ class Provenance:
                 what = f"imported from {r.source_path or '?'}"
             lines.append(f"{indent}{r.id}  ({what})")
             for p, ph in zip(r.parents, r.parent_hashes, strict=True):
-                walk(p, ph, indent + "  <- ")
+                walk(p, ph, level + 1)
 
-        walk(self.id, self.records[0].content_hash, "")
+        walk(self.id, self.records[0].content_hash, 0)
         return "\n".join(lines)
 
 
