@@ -127,13 +127,22 @@ class Library:
         self._conn.execute("COMMIT")
 
     @contextmanager
-    def _read(self) -> Iterator[sqlite3.Connection]:
-        """One read transaction: every query inside sees the same committed state."""
+    def snapshot(self) -> Iterator[sqlite3.Connection]:
+        """A read transaction: every call inside sees the same committed state of the file.
+
+        >>> with lib.snapshot():                                  # doctest: +SKIP
+        ...     n, entries = len(lib), lib.find()                 # len(entries) == n, always
+        """
+        if self._conn.in_transaction:  # nested, or inside a write: already one state
+            yield self._conn
+            return
         self._conn.execute("BEGIN")
         try:
             yield self._conn
         finally:
             self._conn.execute("COMMIT")
+
+    _read = snapshot
 
     # --- reading ----------------------------------------------------------------------------------
 
