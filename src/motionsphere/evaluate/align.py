@@ -267,6 +267,8 @@ def dtw(a: ArrayLike, b: ArrayLike, *, band: float = 0.1, block: int = 256) -> D
     back = np.zeros((n, width), dtype=np.int8)  # 0 diagonal, 1 from above (i−1, j), 2 from the left
     a2, b2 = np.einsum("ij,ij->i", a, a), np.einsum("ij,ij->i", b, b)
     inf = np.inf
+    # the previous row, padded with inf on both sides: padded[1 + k] = D[i-1, plo + k]
+    padded = np.full(2 * width + int(math.ceil((m - 1) / max(n - 1, 1))) + 4, inf)
     prev = np.empty(0)
     plo = 0
     for i0 in range(0, n, block):
@@ -278,22 +280,20 @@ def dtw(a: ArrayLike, b: ArrayLike, *, band: float = 0.1, block: int = 256) -> D
             c = costs[i - i0, l - c0 : h - c0 + 1]
             if i == 0:
                 up = np.full(c.size, inf)
-                diag = np.full(c.size, inf)
+                diag = up.copy()
                 diag[0] = 0.0  # the virtual start before (0, 0)
             else:
-                cols = np.arange(l, h + 1)
-                k = cols - plo
-                up = np.where((k >= 0) & (k < prev.size), prev[np.clip(k, 0, prev.size - 1)], inf)
-                k -= 1
-                diag = np.where((k >= 0) & (k < prev.size), prev[np.clip(k, 0, prev.size - 1)], inf)
+                padded[1 : 1 + prev.size] = prev
+                padded[1 + prev.size :] = inf
+                k = l - plo
+                diag = padded[k : k + c.size]  # D[i-1, j-1]
+                up = padded[k + 1 : k + 1 + c.size]  # D[i-1, j]
             from_up = up < diag
-            best = np.where(from_up, up, diag)
+            best = np.minimum(up, diag)
             run = np.cumsum(c)
             row = run + np.minimum.accumulate(best - run + c)
-            left = np.empty_like(row)
-            left[0], left[1:] = inf, row[:-1]
-            choice = from_up.astype(np.int8)
-            choice[left < best] = 2
+            choice = from_up.view(np.int8).copy()
+            choice[1:][row[:-1] < best[1:]] = 2  # from the left: D[i, j-1] beats both
             back[i, : c.size] = choice
             prev, plo = row, l
     cost = float(prev[-1])
