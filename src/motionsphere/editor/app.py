@@ -1,0 +1,780 @@
+"""The editor server: a viser app where every browser tab edits its own motion.
+
+:class:`EditorApp` starts a :class:`viser.ViserServer` (127.0.0.1 by default) and, for each
+connecting page, finds the tab's :class:`~motionsphere.editor.state.EditorState` (see
+:mod:`.store`) and builds a :class:`ClientUI` on that client only: the body, the gizmos, the
+props, the Motion-Sphere and the panels. A gesture calls the state (which records a session
+operation) and the UI redraws what changed. A playback thread advances playing tabs.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+import traceback
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import MotionError, MotionValueError
+from ..motion import Motion
+from .body import BodyView
+from .panels import MAX_VIOLATION_BUTTONS, PLAYBACK_SPEEDS, Panels
+from .props_view import PropsView
+from .state import EFFECTORS, MAX_UPLOAD_BYTES, EditorState
+from .store import TabStore, default_autosave_dir
+
+__all__ = ["ClientUI", "EditorApp", "serve"]
+
+_TAB_KEY = "motionsphere-tab"
+_SPHERE_AT = (0.0, -1.0, 1.1)
+_SPHERE_SCALE = 0.32
+_CAMERA = {"position": (3.7, -2.3, 1.6), "look_at": (0.25, -0.05, 0.95)}
+
+
+def _tab_script(client_id: int) -> str:
+    """JavaScript run in the page: its tab id from sessionStorage (made once), handed back via
+    viser's localStorage channel under a key only this connection asks for."""
+    return (
+        "(function(){var k='" + _TAB_KEY + "',id=null;try{id=sessionStorage.getItem(k);}catch(e){}"
+        "if(!id){id=((window.crypto&&crypto.randomUUID)?crypto.randomUUID():"
+        "(Math.random().toString(36).slice(2)+Date.now().toString(36))).replace(/[^A-Za-z0-9]/g,'');"
+        "try{sessionStorage.setItem(k,id);}catch(e){}}"
+        "try{localStorage.setItem('viser-user:" + _TAB_KEY + "-" + str(client_id) + "',id);}catch(e){}})();"
+    )
+
+
+def _set_tab_script(tab: str) -> str:
+    return "try{sessionStorage.setItem('" + _TAB_KEY + "','" + tab + "');}catch(e){}"
+
+
+class _Latest:
+    """Run ``fn`` after every call, but skip calls that a newer one makes stale (drag updates)."""
+
+    def __init__(self, fn: Callable[[], None]) -> None:
+        self._fn = fn
+        self._run = threading.Lock()
+        self._flag = threading.Lock()
+        self._dirty = False
+
+    def __call__(self) -> None:
+        with self._flag:
+            self._dirty = True
+        while True:
+            if not self._run.acquire(blocking=False):
+                return
+            try:
+                while True:
+                    with self._flag:
+                        if not self._dirty:
+                            break
+                        self._dirty = False
+                    self._fn()
+            finally:
+                self._run.release()
+            with self._flag:
+                if not self._dirty:
+                    return
+
+
+class ClientUI:
+    """One browser tab's editor: scene nodes and panels bound to its :class:`EditorState`."""
+
+    def __init__(self, app: EditorApp, client: Any, tab: str, state: EditorState) -> None:
+        self.app = app
+        self.client = client
+        self.tab = tab
+        self.state = state
+        self.timings: list[tuple[float, float]] = []  # (gizmo event received, pose queued) [s]
+        self._drag: dict[str, Any] = {"name": None, "token": 0}
+        self._last_tick = time.perf_counter()
+        self._frame_acc = float(state.frame)
+        self._sphere_key: Any = None
+        scene = client.scene
+        scene.set_up_direction("+z")
+        scene.add_grid(
+            "/ground",
+            width=6.0,
+            height=6.0,
+            plane="xy",
+            cell_size=0.25,
+            section_size=1.0,
+            cell_color=(200, 200, 205),
+            section_color=(150, 150, 160),
+        )
+        self.panels = Panels(client.gui, state)
+        self.body = BodyView(scene, state.model, on_click=self._guarded(self.on_segment_click))
+        self.props = PropsView(scene, self._guarded(self.on_prop_move))
+        self.gizmos: dict[str, Any] = {}
+        self._labels: dict[str, Any] = {}
+        self.sphere: Any = None
+        self._wire()
+        with state.lock:
+            self.body.select(state.selected)
+            self.rebuild_gizmos()
+            self.refresh(full=True)
+
+    # --- helpers ------------------------------------------------------------------------------------------
+
+    def _guarded(self, fn: Callable[..., Any]) -> Callable[..., Any]:
+        """``fn`` with user errors shown in the page (status + notification), never raised into viser."""
+
+        def wrapper(*args: Any, **kwargs: Any) -> Any:
+            try:
+                return fn(*args, **kwargs)
+            except MotionError as e:
+                self.show_error(str(e))
+            except Exception as e:  # noqa: BLE001 - a bug must not take the server down
+                traceback.print_exc()
+                self.show_error(f"internal error: {type(e).__name__}: {e}")
+            return None
+
+        return wrapper
+
+    def show_error(self, text: str) -> None:
+        self.state.message = text
+        self.panels.status.content = f"**Error:** {text}"
+        try:
+            self.client.add_notification("motionsphere", text, color="red", auto_close_seconds=8.0)
+        except Exception:  # noqa: BLE001 - the client may have gone
+            pass
+
+    def _on(self, handle: Any, fn: Callable[[Any], None], kind: str = "update") -> None:
+        """Attach ``fn(event)`` for user events only (server-side assignments carry no client)."""
+
+        def cb(event: Any) -> None:
+            if event.client is None:
+                return
+            fn(event)
+
+        g = self._guarded(cb)
+        if kind == "click":
+            handle.on_click(g)
+        elif kind == "upload":
+            handle.on_upload(g)
+        else:
+            handle.on_update(g)
+
+    # --- wiring -------------------------------------------------------------------------------------------
+
+    def _wire(self) -> None:
+        p, s = self.panels, self.state
+        self._on(p.frame, lambda e: self.goto(int(e.target.value)))
+        self._on(p.play, lambda e: self.toggle_play(), "click")
+        self._on(p.loop, lambda e: setattr(s, "loop", bool(e.target.value)))
+        self._on(p.speed, lambda e: setattr(s, "speed", PLAYBACK_SPEEDS[e.target.value]))
+        self._on(p.history, lambda e: self.undo() if e.target.value == "Undo" else self.redo(), "click")
+        self._on(p.mode, lambda e: self.set_mode("ik" if e.target.value == "IK" else "fk"))
+        self._on(p.segment, lambda e: self.select(e.target.value))
+        for slider in p.dofs:
+            self._on(slider, self._dof_changed(slider))
+        self._on(p.scope, lambda e: self._set("scope", e.target.value))
+        self._on(p.window, lambda e: self._set("window", int(e.target.value)))
+        self._on(p.falloff, lambda e: self._set("falloff", e.target.value))
+        self._on(p.feet, lambda e: self._set("foot_mode", e.target.value))
+        self._on(p.props_stop, lambda e: self._set("props_stop", bool(e.target.value)))
+        self._on(p.effector, lambda e: self._show_target())
+        self._on(p.reach, lambda e: self.reach_to(p.effector.value, np.asarray(p.target.value)), "click")
+        self._on(p.capture, lambda e: self._keys(lambda: s.capture_key()), "click")
+        self._on(p.key_actions, self._key_action, "click")
+        self._on(p.interval_speed, self._interval_speed)
+        self._on(p.rebuild, lambda e: self._edited(s.rebuild), "click")
+        self._on(
+            p.scratch,
+            lambda e: self._reloaded(lambda: s.new_from_attention(int(p.scratch_frames.value))),
+            "click",
+        )
+        self._on(p.add_prop, lambda e: self._props(lambda: s.add_prop(e.target.value)), "click")
+        self._on(p.prop, lambda e: self._show_prop_size())
+        self._on(
+            p.prop_size, lambda e: self._props(lambda: s.resize_prop(p.prop.value, float(e.target.value)))
+        )
+        self._on(p.prop_remove, lambda e: self._props(lambda: s.remove_prop(p.prop.value)), "click")
+        self._on(p.sphere_show, lambda e: self.draw_sphere(force=True))
+        self._on(p.sphere_compare, lambda e: self.draw_sphere(force=True))
+        for k, b in enumerate(p.violations):
+            self._on(b, self._violation_clicked(k), "click")
+        self._on(p.upload, self._uploaded, "upload")
+        self._on(p.export_actions, self._export, "click")
+        self._on(
+            p.variant, lambda e: self._reloaded(lambda: s.set_body(e.target.value, float(p.height.value)))
+        )
+        self._on(
+            p.height, lambda e: self._reloaded(lambda: s.set_body(p.variant.value, float(e.target.value)))
+        )
+        self._violation_frames: list[int] = []
+        self._install_upload_limit()
+
+    def _set(self, name: str, value: Any) -> None:
+        with self.state.lock:
+            self.state.commit()
+            setattr(self.state, name, value)
+            self.state.save_settings()
+
+    def _install_upload_limit(self) -> None:
+        """Refuse uploads declared larger than :data:`MAX_UPLOAD_BYTES` before their bytes arrive.
+
+        Uses viser's transfer-start message (its upload state is private); the size is checked
+        again on arrival in :meth:`EditorState.load_upload` either way.
+        """
+        from viser import _messages
+
+        gui = self.client.gui
+
+        def on_start(client_id: int, message: Any) -> None:
+            if message.size_bytes > MAX_UPLOAD_BYTES:
+                getattr(gui, "_current_file_upload_states", {}).pop(message.transfer_uuid, None)
+                self.show_error(
+                    f"{message.filename}: the file is {message.size_bytes / 1e6:.1f} MB; uploads are "
+                    f"limited to {MAX_UPLOAD_BYTES / 1e6:.0f} MB"
+                )
+
+        try:
+            gui._websock_interface.register_handler(_messages.FileTransferStartUpload, on_start)
+        except AttributeError:  # pragma: no cover - another viser version: the late check remains
+            pass
+
+    # --- scene --------------------------------------------------------------------------------------------
+
+    def rebuild_gizmos(self) -> None:
+        """The mode's gizmos: IK: hands, feet, chest (turn), pelvis (move, turn); FK: the selected joint."""
+        for g in self.gizmos.values():
+            g.remove()
+        self.gizmos.clear()
+        scene = self.client.scene
+        s = self.state
+        if s.mode == "ik":
+            for eff in EFFECTORS:
+                self.gizmos[eff] = scene.add_transform_controls(
+                    f"/gizmo/{eff}", scale=0.2, disable_rotations=True, depth_test=False, line_width=2.5
+                )
+            self.gizmos["chest"] = scene.add_transform_controls(
+                "/gizmo/chest", scale=0.28, disable_axes=True, disable_sliders=True, depth_test=False
+            )
+            self.gizmos["pelvis"] = scene.add_transform_controls(
+                "/gizmo/pelvis", scale=0.32, disable_sliders=True, depth_test=False
+            )
+        else:
+            self.gizmos["fk"] = scene.add_transform_controls(
+                "/gizmo/fk", scale=0.25, disable_axes=True, disable_sliders=True, depth_test=False
+            )
+        for name, g in self.gizmos.items():
+            g.on_update(self._gizmo_handler(name))
+        self.place_gizmos()
+
+    def place_gizmos(self, skip: str | None = None) -> None:
+        s = self.state
+        m = s.motion
+        f = s.frame
+        gp, gr = m.global_positions[f], m.global_rotations[f]
+        idx = m.skeleton.index
+        for name, g in self.gizmos.items():
+            if name == skip:
+                continue
+            if name in EFFECTORS:
+                g.position = tuple(float(x) for x in gp[idx(name)])
+            elif name == "fk":
+                g.position = tuple(float(x) for x in gp[idx(s.selected)])
+                g.wxyz = tuple(float(x) for x in gr[idx(s.selected)])
+            else:
+                g.position = tuple(float(x) for x in gp[idx(name)])
+                g.wxyz = tuple(float(x) for x in gr[idx(name)])
+        if skip is None:
+            self._show_target()
+
+    def _gizmo_handler(self, name: str) -> Callable[[Any], None]:
+        latest = _Latest(lambda: self._gizmo_step(name, "update"))
+
+        def handler(event: Any) -> None:
+            t0 = time.perf_counter()
+            if event.phase == "start":
+                with self.state.lock:
+                    self.state.commit()
+                    self._drag = {"name": name, "token": self._drag["token"] + 1}
+                return
+            if event.phase == "update":
+                if self._drag["name"] != name:
+                    return
+                self._drag["t0"] = t0
+                latest()
+                return
+            with self.state.lock:  # end: record the gesture
+                self._drag = {"name": None, "token": self._drag["token"] + 1}
+                self._gizmo_step(name, "end")
+
+        return self._guarded(handler)
+
+    def _gizmo_step(self, name: str, phase: str) -> None:
+        """Apply gizmo ``name``'s pose: previewed while dragging, recorded at the end."""
+        g = self.gizmos.get(name)
+        if g is None:
+            return
+        s = self.state
+        preview = phase != "end"
+        with s.lock:
+            if preview and self._drag["name"] != name:
+                return  # the drag ended meanwhile: its end was recorded
+            t0 = self._drag.get("t0", time.perf_counter())
+            pos = np.asarray(g.position, dtype=float)
+            wxyz = np.asarray(g.wxyz, dtype=float)
+            if name in EFFECTORS:
+                s.reach(name, pos, preview=preview)
+            elif name == "pelvis":
+                s.move_pelvis(pos, wxyz, preview=preview)
+            elif name == "chest":
+                s.rotate_to(wxyz, joint="chest", preview=preview)
+            else:
+                s.rotate_to(wxyz, preview=preview)
+            if preview:
+                self.body.pose(s.motion, s.frame)
+                self.timings.append((t0, time.perf_counter()))
+                self._reach_hint(name)
+            else:
+                self.refresh(full=True)
+                if name in EFFECTORS:
+                    self._reach_hint(name)
+
+    def _reach_hint(self, name: str) -> None:
+        """A red line and label from the hand/foot to a target it could not reach."""
+        r = self.state.last_reach
+        for h in self._labels.values():
+            h.remove()
+        self._labels.clear()
+        text = ""
+        if r is not None and name == r.effector and not r.reached and name in self.gizmos:
+            m = self.state.motion
+            at = m.global_positions[self.state.frame, m.skeleton.index(name)]
+            target = np.asarray(r.target)
+            scene = self.client.scene
+            self._labels["line"] = scene.add_line_segments(
+                "/hint/line", np.stack((at, target))[None].astype(np.float32), (230, 40, 40), line_width=3.0
+            )
+            self._labels["label"] = scene.add_label(
+                "/hint/label",
+                f"not reached ({100 * r.distance:.1f} cm)",
+                position=tuple(float(x) for x in target),
+            )
+            text = f"**not reached**: {name} stopped {100 * r.distance:.1f} cm short (closest valid pose)"
+        elif r is not None and name == r.effector:
+            text = f"{name}: reached"
+        self.panels.reach_readout.content = text
+
+    def _show_target(self) -> None:
+        m, s = self.state.motion, self.state
+        eff = self.panels.effector.value
+        self.panels.target.value = tuple(
+            round(float(x), 3) for x in m.global_positions[s.frame, m.skeleton.index(eff)]
+        )
+
+    def draw_sphere(self, force: bool = False) -> None:
+        """The selected bone's Motion-Sphere beside the body (with the before-edit motion in grey)."""
+        from ..sphere.render_viser import SphereView
+        from ..sphere.scene import bone_scene
+
+        s = self.state
+        p = self.panels
+        if not p.sphere_show.value:
+            if self.sphere is not None:
+                self.sphere.remove()
+                self.sphere = None
+            p.sphere_readout.content = ""
+            return
+        m = s.session.motion
+        compare = s.session.base if p.sphere_compare.value and s.session.can_undo else None
+        key = (id(m), s.selected, id(compare), id(s.model))
+        if self.sphere is None:
+            self.sphere = SphereView(
+                self.client.scene, "/sphere", position=_SPHERE_AT, scale=_SPHERE_SCALE, subdivisions=4
+            )
+            force = True
+        if force or key != self._sphere_key:
+            scene = bone_scene(m, s.selected, compare=compare, names=("now", "before edits"))
+            self.sphere.show(scene, current_frame=min(s.frame, m.num_frames - 1))
+            self._sphere_key = key
+        else:
+            self.sphere.set_frame(min(s.frame, m.num_frames - 1))
+        p.sphere_readout.content = (
+            f"**Motion-Sphere of {s.selected}**: light = allowed (KCA), dark = forbidden (KUA); "
+            "red = now, grey = before edits, white ball = this frame"
+        )
+
+    def draw_validation(self) -> None:
+        report = self.state.validation()
+        p = self.panels
+        lines = [f"**Validation: {'OK' if report.ok else 'problems found'}**"]
+        self._violation_frames = []
+        items: list[tuple[str, int]] = []
+        for bone, r in report.bones.items():
+            for run in r.runs:
+                items.append(
+                    (
+                        f"{bone}: frames {run[0]}–{run[-1]} outside its area ({r.max_excursion_deg:.0f}°)",
+                        run[0],
+                    )
+                )
+            for run in r.twist_runs:
+                items.append((f"{bone}: twist frames {run[0]}–{run[-1]}", run[0]))
+        failed = report.failed_checks
+        if failed:
+            lines.append("position checks failing: " + ", ".join(failed))
+        if not items:
+            lines.append("no bone leaves its allowed area")
+        else:
+            lines.append(f"{len(items)} violation(s); click one to jump to it")
+        p.validation.content = "  \n".join(lines)
+        for k, b in enumerate(p.violations):
+            if k < len(items) and k < MAX_VIOLATION_BUTTONS:
+                b.label, b.visible = items[k][0], True
+                self._violation_frames.append(items[k][1])
+            else:
+                b.visible = False
+
+    def refresh(self, *, full: bool = False, keep_hint: bool = False) -> None:
+        """Draw the current frame (and, with ``full``, everything that depends on the motion)."""
+        s = self.state
+        with s.lock:
+            if self.body.model is not s.model:
+                self.body.build(s.model)
+                self.body.select(s.selected)
+            with self.client.atomic():
+                self.body.pose(s.motion, s.frame)
+                self.place_gizmos()
+            touching = s.touching()
+            self.props.sync(s.props, touching)
+            if full:
+                self.panels.sync(s)
+                self.draw_validation()
+            else:
+                self.panels.frame.value = s.frame
+                self.panels.sync_time(s)
+                self.panels.sync_dofs(s)
+            self.panels.sync_props(s, touching)
+            self.draw_sphere()
+            if not keep_hint:
+                self._reach_hint("")
+            self.panels.status.content = self.status_text()
+
+    def status_text(self) -> str:
+        s = self.state
+        steps = s.session_step
+        head = f"**{s.mode.upper()}** · {s.scope} · step {steps}" + (
+            " · can redo" if s.session.can_redo else ""
+        )
+        return head + (f"  \n{s.message}" if s.message else "")
+
+    # --- gestures -----------------------------------------------------------------------------------------
+
+    def goto(self, frame: int) -> None:
+        with self.state.lock:
+            self.state.set_frame(frame)
+            self._frame_acc = float(self.state.frame)
+            self.refresh()
+
+    def toggle_play(self) -> None:
+        with self.state.lock:
+            self.state.commit()
+            self.state.playing = not self.state.playing
+            self._last_tick = time.perf_counter()
+            self._frame_acc = float(self.state.frame)
+            self.panels.play.label = "Pause" if self.state.playing else "Play"
+
+    def tick(self) -> None:
+        """Advance playback by the time since the last tick (called by the app's playback thread)."""
+        now = time.perf_counter()
+        dt, self._last_tick = now - self._last_tick, now
+        s = self.state
+        if not s.playing or self._drag["name"] is not None:
+            return
+        with s.lock:
+            n = s.num_frames
+            self._frame_acc += dt * s.motion.fps * s.speed
+            if self._frame_acc > n - 1:
+                if s.loop:
+                    self._frame_acc %= n
+                else:
+                    self._frame_acc = n - 1
+                    s.playing = False
+                    self.panels.play.label = "Play"
+            s.frame = int(self._frame_acc)
+            self.refresh()
+
+    def on_segment_click(self, segment: str) -> None:
+        self.select(segment)
+
+    def select(self, segment: str) -> None:
+        s = self.state
+        with s.lock:
+            if segment not in s.motion.skeleton.names:
+                raise MotionValueError(f"no segment {segment!r}")
+            s.commit()
+            s.selected = segment
+            s.save_settings()
+            self.body.select(segment)
+            self.panels.segment.value = segment
+            self.panels.sync_dofs(s)
+            self.place_gizmos()
+            self.draw_sphere()
+
+    def set_mode(self, mode: str) -> None:
+        with self.state.lock:
+            self.state.commit()
+            self.state.mode = mode
+            self.state.save_settings()
+            self.rebuild_gizmos()
+            self.panels.status.content = self.status_text()
+
+    def _dof_changed(self, slider: Any) -> Callable[[Any], None]:
+        def fn(event: Any) -> None:
+            s = self.state
+            with s.lock:
+                dof = slider.label
+                values = s.dof_values()
+                if dof not in values:
+                    return
+                s.set_dofs({dof: float(event.target.value)})
+                self.refresh(full=True)
+
+        return fn
+
+    def reach_to(self, effector: str, target: np.ndarray) -> None:
+        with self.state.lock:
+            self.state.reach(effector, target)
+            self.refresh(full=True, keep_hint=True)
+            self._reach_hint(effector)
+
+    def _edited(self, fn: Callable[[], Any]) -> None:
+        with self.state.lock:
+            fn()
+            self.refresh(full=True)
+
+    def _reloaded(self, fn: Callable[[], Any]) -> None:
+        with self.state.lock:
+            fn()
+            self._sphere_key = None
+            self.refresh(full=True)
+
+    def undo(self) -> None:
+        self._edited(self.state.undo)
+
+    def redo(self) -> None:
+        self._edited(self.state.redo)
+
+    def _keys(self, fn: Callable[[], Any]) -> None:
+        with self.state.lock:
+            fn()
+            self.panels.sync_keys(self.state)
+            self.panels.status.content = self.status_text()
+
+    def _key_action(self, event: Any) -> None:
+        v = self.panels.key.value
+        if not v.isdigit():
+            raise MotionValueError("no key selected: capture one first")
+        if event.target.value == "Go to":
+            self.goto(int(v))
+        else:
+            self._keys(lambda: self.state.delete_key(int(v)))
+
+    def _interval_speed(self, event: Any) -> None:
+        v = self.panels.interval.value
+        if ":" not in v:
+            raise MotionValueError("no key interval: capture at least two keys")
+        self._keys(lambda: self.state.set_speed(int(v.split(":")[0]), event.target.value))
+
+    def _props(self, fn: Callable[[], Any]) -> None:
+        with self.state.lock:
+            out = fn()
+            self.refresh(full=True)
+            if out is not None and hasattr(out, "id"):
+                self.panels.prop.value = out.id
+                self._show_prop_size()
+
+    def _show_prop_size(self) -> None:
+        pid = self.panels.prop.value
+        for p in self.state.props:
+            if p.id == pid:
+                size = max(p.half_extents) if p.kind == "box" else p.radius  # type: ignore[union-attr]
+                self.panels.prop_size.value = round(float(size), 3)
+
+    def on_prop_move(self, prop_id: str, position: np.ndarray, phase: str) -> None:
+        s = self.state
+        with s.lock:
+            if phase == "end":
+                s.move_prop(prop_id, position)
+                self.refresh(full=True)
+            elif phase == "update":
+                self.props.sync(s.props, s.touching(moved={prop_id: position}))
+
+    def _violation_clicked(self, k: int) -> Callable[[Any], None]:
+        def fn(event: Any) -> None:
+            if k < len(self._violation_frames):
+                self.goto(self._violation_frames[k])
+
+        return fn
+
+    def _uploaded(self, event: Any) -> None:
+        f = event.target.value
+        self.panels.export_readout.content = f"reading {f.name}…"
+        self._reloaded(lambda: self.state.load_upload(f.name, f.content))
+
+    def _export(self, event: Any) -> None:
+        p, s = self.panels, self.state
+        ext = p.export_format.value
+        if event.target.value == "Download":
+            name, data = s.export_bytes(ext)
+            self.client.send_file_download(name, data, save_immediately=True)
+            p.export_readout.content = f"downloading {name} ({len(data) / 1e3:.0f} kB)"
+            return
+        stem = Path(str(p.export_name.value)).name.strip() or "edited"
+        stem = stem[: -len(ext)] if stem.lower().endswith(ext) else stem
+        path = self.app.export_dir / f"{stem}{ext}"
+        written = s.export(path, overwrite=bool(p.export_overwrite.value))
+        p.export_readout.content = f"saved **{written}**"
+        s.message = f"exported {written.name}"
+        self.panels.status.content = self.status_text()
+
+    def close(self) -> None:
+        for g in self.gizmos.values():
+            try:
+                g.remove()
+            except Exception:  # noqa: BLE001
+                pass
+
+
+class EditorApp:
+    """The editor server.
+
+    Parameters
+    ----------
+    motion : Motion, optional
+        What new tabs start with (default: the embedded boxing hook).
+    source : str, optional
+        Where ``motion`` came from (shown; default export folder).
+    host, port : str, int
+        Where to listen (127.0.0.1 unless told otherwise).
+    autosave_dir : path or None
+        Autosave folder (default :func:`~motionsphere.editor.store.default_autosave_dir`);
+        ``False``: no autosave.
+    export_dir : path, optional
+        Where "Save on server" writes (default the current folder).
+    """
+
+    def __init__(
+        self,
+        motion: Motion | None = None,
+        *,
+        source: str | None = None,
+        host: str = "127.0.0.1",
+        port: int = 8080,
+        autosave_dir: str | Path | None | bool = None,
+        export_dir: str | Path | None = None,
+        verbose: bool = False,
+    ) -> None:
+        import viser
+
+        if motion is None:
+            from ..demo import boxing_hook
+
+            motion, source = boxing_hook(), None
+        initial = motion
+        if autosave_dir is None or autosave_dir is True:
+            autosave_dir = default_autosave_dir()
+        self.store = TabStore(lambda: (initial, source), None if autosave_dir is False else autosave_dir)
+        self.export_dir = Path(export_dir) if export_dir is not None else Path.cwd()
+        self.clients: dict[int, ClientUI] = {}
+        self.server = viser.ViserServer(host=host, port=port, verbose=verbose)
+        self.server.gui.set_panel_label("motionsphere")
+        self.server.scene.set_up_direction("+z")
+        cam = self.server.initial_camera
+        cam.position, cam.look_at, cam.up, cam.fov = _CAMERA["position"], _CAMERA["look_at"], (0, 0, 1), 0.75
+        self.server.on_client_connect(self._connect)
+        self.server.on_client_disconnect(self._disconnect)
+        self._stop = threading.Event()
+        self._player = threading.Thread(target=self._play, name="motionsphere-playback", daemon=True)
+        self._player.start()
+
+    @property
+    def port(self) -> int:
+        return int(self.server.get_port())
+
+    @property
+    def host(self) -> str:
+        return str(self.server.get_host())
+
+    def _connect(self, client: Any) -> None:
+        tab = None
+        try:
+            from viser import _messages
+
+            client._websock_connection.queue_message(
+                _messages.RunJavascriptMessage(source=_tab_script(client.client_id))
+            )
+            tab = client.local_storage.get_item(f"{_TAB_KEY}-{client.client_id}", timeout=10.0)
+            client.local_storage.remove_item(f"{_TAB_KEY}-{client.client_id}")
+        except Exception:  # noqa: BLE001 - no tab id: a fresh tab
+            tab = None
+        tab_id, state, restored = self.store.attach(tab, client.client_id)
+        if tab_id != tab:
+            try:
+                from viser import _messages
+
+                client._websock_connection.queue_message(
+                    _messages.RunJavascriptMessage(source=_set_tab_script(tab_id))
+                )
+            except Exception:  # noqa: BLE001
+                pass
+        ui = ClientUI(self, client, tab_id, state)
+        self.clients[client.client_id] = ui
+        if restored:
+            ui.panels.status.content = ui.status_text() + "  \n_restored this tab's work_"
+
+    def _disconnect(self, client: Any) -> None:
+        ui = self.clients.pop(client.client_id, None)
+        if ui is not None:
+            ui.state.playing = False
+            self.store.detach(ui.tab, client.client_id)
+
+    def _play(self) -> None:
+        while not self._stop.wait(1 / 30):
+            for ui in list(self.clients.values()):
+                if ui.state.playing:
+                    try:
+                        ui.tick()
+                    except Exception:  # noqa: BLE001 - a client gone mid-tick
+                        ui.state.playing = False
+                else:
+                    ui._last_tick = time.perf_counter()
+
+    def client_ui(self, index: int = -1) -> ClientUI:
+        """The UI of a connected client (the latest by default), for tests and scripts."""
+        return list(self.clients.values())[index]
+
+    def stop(self) -> None:
+        self._stop.set()
+        for ui in list(self.clients.values()):
+            ui.state.close()
+        self.server.stop()
+
+
+def serve(
+    motion: Motion | None = None,
+    *,
+    source: str | None = None,
+    host: str = "127.0.0.1",
+    port: int = 8080,
+    autosave_dir: str | Path | None | bool = None,
+    export_dir: str | Path | None = None,
+) -> None:
+    """Run the editor until interrupted (Ctrl-C)."""
+    app = EditorApp(
+        motion, source=source, host=host, port=port, autosave_dir=autosave_dir, export_dir=export_dir
+    )
+    print(f"motionsphere editor: http://{host}:{app.port}  (Ctrl-C to stop)", flush=True)
+    try:
+        while True:
+            time.sleep(1.0)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        app.stop()

@@ -1,0 +1,757 @@
+"""The editor's model for one browser tab: an :class:`EditorState`, with no viser in it.
+
+Every gesture of the browser becomes a call here, and every change of the motion a named
+operation of the tab's :class:`~motionsphere.edit.session.EditSession` (``session.apply(op, ...)``),
+so undo/redo, the replayable history and the autosave come from the session. A drag is previewed
+while it lasts (the same operation run on the current motion, not recorded) and committed once
+when it ends, so one gesture is one undo step.
+
+Editor settings that are not part of the motion (the frame, the selection, the edit scope, the
+keyframes, the props) are kept here and written, with the session, to the tab's autosave files:
+``<dir>/<tab>.session.json`` (+ ``.npz``) from the session and ``<dir>/<tab>.editor.json``.
+"""
+
+from __future__ import annotations
+
+import json
+import tempfile
+import threading
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..constraints import check_contacts, prop_from_dict
+from ..constraints.props import Bar, Box, Prop, Sphere
+from ..edit.fk import humanoid_of, joint_dofs
+from ..edit.keyframes import INTERMEDIATE
+from ..edit.layers import FALLOFFS
+from ..edit.session import OPERATIONS, EditSession
+from ..errors import FormatError, MotionError, MotionValueError
+from ..humanoid import SEGMENTS, VARIANTS, humanoid
+from ..io import format_for, formats, load, save
+from ..io.registry import atomic_write
+from ..motion import Motion
+from ..rotations import euler_from_quat, quat_conjugate, quat_multiply
+
+__all__ = [
+    "EFFECTORS",
+    "MAX_UPLOAD_BYTES",
+    "SCOPES",
+    "SPEEDS",
+    "EditorState",
+    "ReachResult",
+    "writable_extensions",
+]
+
+#: Edit scopes as the GUI names them -> :func:`motionsphere.edit.layers.displace` scopes.
+SCOPES: Mapping[str, str] = {
+    "this frame": "frame",
+    "window with falloff": "range",
+    "between keyframes": "interval",
+    "whole motion": "all",
+}
+#: The hands and feet the IK mode drags.
+EFFECTORS: tuple[str, ...] = ("r_hand", "l_hand", "r_foot", "l_foot")
+#: Speeds of a key interval: the presets of :data:`~motionsphere.edit.keyframes.INTERMEDIATE`, or keep.
+SPEEDS: tuple[str, ...] = (*INTERMEDIATE, "keep")
+#: Largest file the browser may upload [bytes].
+MAX_UPLOAD_BYTES = 50 * 1024 * 1024
+_SETTINGS_FORMAT = "motionsphere-editor"
+
+
+def writable_extensions() -> tuple[str, ...]:
+    """File endings the editor can export to (one per writable format, its main ending)."""
+    out: list[str] = []
+    for f in formats():
+        if f.dumps is not None and f.extensions[0] not in out:
+            out.append(f.extensions[0])
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class ReachResult:
+    """What an IK drag did: ``reached`` and how far the hand or foot stopped from its target [m]."""
+
+    effector: str
+    reached: bool
+    distance: float
+    target: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+def moved_prop(prop: Prop, position: ArrayLike) -> Prop:
+    """``prop`` with its centre at ``position`` [m] (a bar keeps its direction and length)."""
+    c = np.asarray(position, dtype=float)
+    if c.shape != (3,) or not np.isfinite(c).all():
+        raise MotionValueError(f"a prop position must be a finite (x, y, z) [m], got {position!r}")
+    d = prop.to_dict()
+    if isinstance(prop, Bar):
+        mid = (np.asarray(prop.start) + np.asarray(prop.end)) / 2
+        d["start"] = (np.asarray(prop.start) - mid + c).tolist()
+        d["end"] = (np.asarray(prop.end) - mid + c).tolist()
+    else:
+        d["center"] = c.tolist()
+    return prop_from_dict(d)
+
+
+def on_humanoid(motion: Motion) -> Motion:
+    """``motion`` itself if it is on the humanoid, else mapped onto it (:func:`motionsphere.to_humanoid`)."""
+    if motion.skeleton.names[: len(SEGMENTS)] == SEGMENTS:
+        return motion
+    from ..kinematics.retarget import to_humanoid
+
+    return to_humanoid(motion)
+
+
+def _plain(params: Mapping[str, Any]) -> dict[str, Any]:
+    """Parameters as the session records them (JSON round trip), so previews equal commits."""
+
+    def default(v: Any) -> Any:
+        if isinstance(v, np.ndarray):
+            return v.tolist()
+        if isinstance(v, np.generic):
+            return v.item()
+        raise TypeError(type(v).__name__)
+
+    return json.loads(json.dumps(dict(params), default=default))
+
+
+class EditorState:
+    """One tab's editing state over an :class:`EditSession`.
+
+    Parameters
+    ----------
+    motion : Motion
+        The motion to edit (mapped onto the humanoid if it is not on it).
+    source : path, optional
+        Where it came from (shown, and the default export folder).
+    autosave_dir : path, optional
+        Folder of the tab's autosave files; ``None``: no autosave.
+    tab : str
+        The tab's id (the autosave files' stem).
+    """
+
+    def __init__(
+        self,
+        motion: Motion,
+        *,
+        source: str | Path | None = None,
+        autosave_dir: str | Path | None = None,
+        tab: str = "tab",
+        session: EditSession | None = None,
+    ) -> None:
+        self.lock = threading.RLock()
+        self.tab = tab
+        self.autosave_dir = None if autosave_dir is None else Path(autosave_dir)
+        self.frame = 0
+        self.selected = "r_upper_arm"
+        self.mode = "ik"  # "fk" or "ik"
+        self.scope = "window with falloff"
+        self.window = 15  # half-width [frames]
+        self.falloff = "smooth"
+        self.foot_mode = "fixed"  # "fixed" or "free"
+        self.props_stop = True
+        self.props: list[Prop] = []
+        self.keys: list[int] = []
+        self.speeds: dict[int, str] = {}  # key interval index -> speed
+        self.playing = False
+        self.loop = True
+        self.speed = 1.0
+        self.message = ""
+        self.last_reach: ReachResult | None = None
+        self.last_info: Any = None
+        self._pending: tuple[str, dict[str, Any], Motion, Any] | None = None
+        self._rekeys: dict[int, tuple[list[int], list[int]]] = {}
+        self._validation: tuple[int, Any] | None = None
+        if session is not None:
+            self.session = session
+            self.model = humanoid_of(session.motion)
+        else:
+            self._start(on_humanoid(motion), source)
+
+    # --- the motion ---------------------------------------------------------------------------------
+
+    @property
+    def motion(self) -> Motion:
+        """The motion shown: the previewed drag if one is under way, else the session's."""
+        return self._pending[2] if self._pending is not None else self.session.motion
+
+    @property
+    def num_frames(self) -> int:
+        return self.motion.num_frames
+
+    @property
+    def side_file(self) -> Path | None:
+        return None if self.autosave_dir is None else self.autosave_dir / f"{self.tab}.session.json"
+
+    @property
+    def settings_file(self) -> Path | None:
+        return None if self.autosave_dir is None else self.autosave_dir / f"{self.tab}.editor.json"
+
+    def _start(self, motion: Motion, source: str | Path | None) -> None:
+        """A fresh session on ``motion`` (a load, a new body, authoring from scratch)."""
+        old = getattr(self, "session", None)
+        if old is not None:
+            old.remove_autosave()
+        side = self.side_file
+        if side is not None:
+            side.parent.mkdir(parents=True, exist_ok=True)
+            for p in (side, side.with_suffix(".npz")):
+                p.unlink(missing_ok=True)
+        self.session = EditSession(motion, source=source, autosave=side)
+        self.model = humanoid_of(motion)
+        self._pending = None
+        self._rekeys = {}
+        self.keys = []
+        self.speeds = {}
+        self.frame = min(self.frame, motion.num_frames - 1)
+        self.last_reach = None
+        self.save_settings()
+
+    def load_motion(self, motion: Motion, source: str | Path | None = None) -> None:
+        """Edit another motion (mapped onto the humanoid); a new session, new undo history."""
+        with self.lock:
+            self._start(on_humanoid(motion), source)
+            self.frame = 0
+            self.message = f"loaded {Path(source).name if source else 'motion'} ({motion.num_frames} frames)"
+
+    def load_upload(self, name: str, content: bytes) -> None:
+        """Read an uploaded file with the normal readers (size-limited); errors name the file.
+
+        Raises
+        ------
+        FormatError
+            Too large, an unknown ending, or whatever the reader found (the message starts with
+            the uploaded file's name, not the temporary copy).
+        """
+        base = Path(str(name)).name or "upload"
+        if len(content) > MAX_UPLOAD_BYTES:
+            raise FormatError(
+                f"the file is {len(content) / 1e6:.1f} MB; uploads are limited to "
+                f"{MAX_UPLOAD_BYTES / 1e6:.0f} MB",
+                path=base,
+            )
+        suffix = Path(base).suffix.lower()
+        with tempfile.TemporaryDirectory(prefix="motionsphere-upload-") as tmp:
+            path = Path(tmp) / f"upload{suffix}"
+            path.write_bytes(content)
+            try:
+                motion = load(path)
+                motion = on_humanoid(motion)
+            except MotionError as e:
+                text = str(e).replace(str(path), base)
+                raise FormatError(text.removeprefix(base + ":").strip(), path=base) from None
+        self.load_motion(motion, base)
+
+    def new_from_attention(self, num_frames: int = 61, fps: float = 60.0) -> None:
+        """Author from scratch: the attention pose for ``num_frames`` frames, a key on the first."""
+        if not isinstance(num_frames, int) or num_frames < 2:
+            raise MotionValueError(f"a new motion needs at least 2 frames, got {num_frames!r}")
+        with self.lock:
+            motion = self.model.rest_motion(num_frames, fps)
+            motion = motion.replace(
+                metadata={**motion.metadata, "source": "motionsphere editor: from scratch"}
+            )
+            self._start(motion, None)
+            self.frame = 0
+            self.keys = [0]
+            self.scope = "this frame"
+            self.message = "new motion in the attention pose: pose a frame, capture a key, rebuild"
+            self.save_settings()
+
+    def set_body(self, variant: str, height: float) -> None:
+        """Show and edit the motion on another body (variant, height [m]); restarts the history."""
+        if variant not in VARIANTS:
+            raise MotionValueError(f"unknown body variant {variant!r}; valid: {', '.join(VARIANTS)}")
+        with self.lock:
+            self.commit()
+            old = self.model
+            if variant == old.variant and abs(float(height) - old.height) < 1e-9:
+                return
+            model = humanoid(variant, float(height))
+            m = self.session.motion
+            root = np.array(m.root_positions) * (model.height / old.height)
+            moved = model.motion(root, m.local_rotations, m.fps)
+            moved = moved.replace(
+                metadata={**m.metadata, "humanoid": {"variant": variant, "height": model.height}}
+            )
+            frame, keys, speeds = self.frame, list(self.keys), dict(self.speeds)
+            self._start(moved, self.session.source)
+            self.frame, self.keys, self.speeds = frame, keys, speeds
+            self.message = f"body: {variant}, {model.height:.2f} m"
+            self.save_settings()
+
+    # --- previews and commits --------------------------------------------------------------------------
+
+    def preview(self, op: str, **params: Any) -> Motion:
+        """Run an operation on the session's motion without recording it (a drag under way)."""
+        with self.lock:
+            plain = _plain(params)
+            motion, info = OPERATIONS[op].fn(self.session.motion, model=self.session.model, **plain)
+            self._pending = (op, plain, motion, info)
+            self.last_info = info
+            return motion
+
+    def commit(self) -> Motion:
+        """Record the previewed operation (if any) as one session step; returns the motion."""
+        with self.lock:
+            if self._pending is None:
+                return self.session.motion
+            op, params, _, _ = self._pending
+            self._pending = None
+            motion = self.session.apply(op, **params)
+            self.last_info = self.session.last_info
+            self.save_settings()
+            return motion
+
+    def cancel(self) -> None:
+        """Drop the previewed operation."""
+        with self.lock:
+            self._pending = None
+
+    def apply(self, op: str, **params: Any) -> Motion:
+        """Run and record an operation at once (a click, not a drag)."""
+        with self.lock:
+            self.commit()
+            motion = self.session.apply(op, **_plain(params))
+            self.last_info = self.session.last_info
+            self._clamp_frame()
+            self.save_settings()
+            return motion
+
+    def _run(self, op: str, params: dict[str, Any], preview: bool) -> Motion:
+        if preview:
+            return self.preview(op, **params)
+        with self.lock:
+            self._pending = None
+            return self.apply(op, **params)
+
+    # --- scope ------------------------------------------------------------------------------------------
+
+    def scope_params(self, frame: int | None = None) -> dict[str, Any]:
+        """``scope``/``window``/``keys``/``falloff`` for a layered operation at ``frame``."""
+        f = self.frame if frame is None else frame
+        scope = SCOPES[self.scope]
+        out: dict[str, Any] = {"frame": f, "scope": scope, "falloff": self.falloff}
+        n = self.session.motion.num_frames
+        if scope == "range":
+            out["window"] = [max(0, f - self.window), min(n - 1, f + self.window)]
+        elif scope == "interval":
+            out["keys"] = sorted(k for k in self.keys if 0 <= k < n)
+        return out
+
+    # --- FK -----------------------------------------------------------------------------------------------
+
+    def dof_values(self, joint: str | None = None) -> dict[str, float]:
+        """The selected (or given) joint's DoF values at the current frame [deg]."""
+        j = joint or self.selected
+        v = joint_dofs(self.motion, j, frames=[self.frame], degrees=True, model=self.model)
+        return {k: float(a[0]) for k, a in v.items()}
+
+    def dof_limits(self, joint: str | None = None) -> dict[str, tuple[float, float]]:
+        """The joint's DoF ranges [deg] (the pelvis: ±180)."""
+        spec = self.model.joint(joint or self.selected)
+        if spec.free:
+            return {"roll": (-180.0, 180.0), "pitch": (-90.0, 90.0), "yaw": (-180.0, 180.0)}
+        return {
+            d: (float(np.degrees(lo)), float(np.degrees(hi)))
+            for d, (lo, hi) in zip(spec.dof, spec.limits, strict=True)
+        }
+
+    def set_dofs(self, values_deg: Mapping[str, float], *, joint: str | None = None, preview: bool = False):
+        """Set DoF values [deg] of the selected joint at the current frame, spread over the scope.
+
+        The joint limits stop it; ``last_info`` (an ``EditInfo``) tells where. In fixed-foot mode a
+        pelvis edit keeps the feet where they were.
+        """
+        j = joint or self.selected
+        with self.lock:
+            if self.model.joint(j).free and self.foot_mode == "fixed":
+                from ..edit.fk import set_dofs
+
+                one = self.session.motion[self.frame]
+                edited = set_dofs(one, j, dict(values_deg), degrees=True, model=self.model)
+                return self._pose_edit(self._pin_feet(edited, one), preview)
+            params = {"joint": j, "values": dict(values_deg), "degrees": True, **self.scope_params()}
+            return self._run("set_dofs_layer", params, preview)
+
+    def rotate_to(self, world_wxyz: ArrayLike, *, joint: str | None = None, preview: bool = False):
+        """Turn the joint so that its segment takes the world orientation ``world_wxyz`` (a gizmo),
+        as far as its DoF and limits allow."""
+        j = joint or self.selected
+        with self.lock:
+            base = self.session.motion
+            idx = base.skeleton.index(j)
+            parent = base.skeleton.parents[idx]
+            g = np.asarray(world_wxyz, dtype=np.float64)
+            if parent >= 0:
+                local = quat_multiply(quat_conjugate(base.global_rotations[self.frame, parent]), g)
+            else:
+                local = g
+            spec = self.model.joints[idx]
+            if spec.free:
+                rpy = np.degrees(euler_from_quat(local[None], "xyz")[0])  # extrinsic, as set_dofs
+                values = dict(zip(("roll", "pitch", "yaw"), (float(x) for x in rpy), strict=True))
+            else:
+                values = dict(zip(spec.dof, (float(x) for x in np.degrees(spec.values(local))), strict=True))
+            if not values:
+                self.message = f"{j} has no degrees of freedom (locked)"
+                return self.motion
+            return self.set_dofs(values, joint=j, preview=preview)
+
+    # --- IK -----------------------------------------------------------------------------------------------
+
+    def reach(self, effector: str, target: ArrayLike, *, preview: bool = False) -> ReachResult:
+        """Drag a hand or foot to ``target`` [m] at the current frame (two-bone IK), spread over the scope.
+
+        Unreachable targets give the closest valid pose; the result says so. With props and
+        ``props_stop``, the limb stops at contact.
+        """
+        if effector not in EFFECTORS:
+            raise MotionValueError(f"unknown effector {effector!r}; valid: {', '.join(EFFECTORS)}")
+        t = np.asarray(target, dtype=np.float64)
+        if t.shape != (3,) or not np.isfinite(t).all():
+            raise MotionValueError(f"target must be a finite (x, y, z) position [m], got {target!r}")
+        with self.lock:
+            params: dict[str, Any] = {"effector": effector, "target": t.tolist(), **self.scope_params()}
+            blocking = [p for p in self.props if not isinstance(p, Sphere)] if self.props_stop else []
+            if blocking:
+                params["props"] = [p.to_dict() for p in blocking]
+            motion = self._run("reach_layer", params, preview)
+            j = motion.skeleton.index(effector)
+            dist = float(np.linalg.norm(motion.global_positions[self.frame, j] - t))
+            reached = dist < 1e-3
+            self.last_reach = ReachResult(effector, reached, dist, tuple(float(x) for x in t))  # type: ignore[arg-type]
+            return self.last_reach
+
+    def move_pelvis(
+        self, position: ArrayLike, wxyz: ArrayLike | None = None, *, preview: bool = False
+    ) -> Motion:
+        """Move (and turn) the pelvis at the current frame; fixed-foot mode keeps the feet planted.
+
+        Recorded as one ``displace`` step (the edited pose spread over the scope).
+        """
+        p = np.asarray(position, dtype=np.float64)
+        if p.shape != (3,) or not np.isfinite(p).all():
+            raise MotionValueError(f"pelvis position must be a finite (x, y, z) [m], got {position!r}")
+        with self.lock:
+            one = self.session.motion[self.frame]
+            rot = np.array(one.local_rotations)
+            if wxyz is not None:
+                q = np.asarray(wxyz, dtype=np.float64)
+                rot[0, 0] = q / np.linalg.norm(q)
+            edited = one.replace(root_positions=p[None], local_rotations=rot)
+            if self.foot_mode == "fixed":
+                edited = self._pin_feet(edited, one)
+            return self._pose_edit(edited, preview)
+
+    def _pin_feet(self, edited: Motion, reference: Motion) -> Motion:
+        from ..kinematics.ik import fixed_feet
+
+        pinned, _ = fixed_feet(edited, reference, model=self.model)
+        return pinned
+
+    def _pose_edit(self, one: Motion, preview: bool) -> Motion:
+        params = {
+            "rotations": np.asarray(one.local_rotations[0]).tolist(),
+            "root_position": np.asarray(one.root_positions[0]).tolist(),
+            **self.scope_params(),
+        }
+        return self._run("displace", params, preview)
+
+    # --- keyframes -------------------------------------------------------------------------------------
+
+    def capture_key(self, frame: int | None = None) -> int:
+        """Capture the pose at ``frame`` (default the current one) as a keyframe; returns its frame."""
+        with self.lock:
+            self.commit()
+            f = self.frame if frame is None else int(frame)
+            if not 0 <= f < self.num_frames:
+                raise MotionValueError(f"frame {f} is outside the motion (0..{self.num_frames - 1})")
+            if f not in self.keys:
+                self.keys = sorted({*self.keys, f})
+                self.speeds = {}
+            self.message = f"key captured at frame {f} ({len(self.keys)} keys)"
+            self.save_settings()
+            return f
+
+    def delete_key(self, frame: int) -> None:
+        with self.lock:
+            if frame not in self.keys:
+                raise MotionValueError(f"no key at frame {frame}; keys: {self.keys}")
+            self.keys.remove(frame)
+            self.speeds = {}
+            self.save_settings()
+
+    def set_speed(self, interval: int, speed: str) -> None:
+        """Speed of key interval ``interval`` (between keys ``interval`` and ``interval + 1``)."""
+        if speed not in SPEEDS:
+            raise MotionValueError(f"unknown speed {speed!r}; valid: {', '.join(SPEEDS)}")
+        if not 0 <= interval < len(self.keys) - 1:
+            raise MotionValueError(f"no key interval {interval}; there are {max(0, len(self.keys) - 1)}")
+        with self.lock:
+            self.speeds[int(interval)] = speed
+            self.save_settings()
+
+    def rebuild(self) -> Motion:
+        """Keep the poses at the keys and fill between them by SLERP, each interval at its speed."""
+        with self.lock:
+            self.commit()
+            keys = sorted(self.keys)
+            if len(keys) < 2:
+                raise MotionValueError("capture at least two keys to rebuild the motion between them")
+            counts: list[str | int] = []
+            for i in range(len(keys) - 1):
+                s = self.speeds.get(i, "keep")
+                counts.append(keys[i + 1] - keys[i] - 1 if s == "keep" else s)
+            motion = self.apply("rekey", key_frames=keys, intermediate=counts)
+            from ..edit.keyframes import intermediate_counts
+
+            n = intermediate_counts(counts, len(keys) - 1, motion.fps)
+            new_keys = [0, *np.cumsum(np.add(n, 1)).astype(int).tolist()]
+            self._rekeys[self.session_step] = (keys, new_keys)
+            old = self.frame
+            self.keys = new_keys
+            nearest = int(np.argmin(np.abs(np.asarray(keys) - old)))
+            self.frame = new_keys[nearest]
+            self.message = f"rebuilt through {len(keys)} keys: {motion.num_frames} frames"
+            self.save_settings()
+            return motion
+
+    # --- props ------------------------------------------------------------------------------------------
+
+    def add_prop(self, kind: str, position: ArrayLike | None = None) -> Prop:
+        """Add a target sphere, a bar or a box in front of the body (or at ``position`` [m])."""
+        with self.lock:
+            n = sum(p.kind == kind for p in self.props) + 1
+            m = self.motion
+            chest = m.global_positions[self.frame, m.skeleton.index("chest")]
+            at = np.asarray(position, dtype=float) if position is not None else chest + [0.45, -0.2, 0.25]
+            at = [float(x) for x in at]
+            if kind == "sphere":
+                prop: Prop = Sphere(f"sphere{n}", at, 0.08)
+            elif kind == "bar":
+                prop = Bar(f"bar{n}", (at[0], at[1] - 0.3, at[2]), (at[0], at[1] + 0.3, at[2]), 0.025)
+            elif kind == "box":
+                prop = Box(f"box{n}", (at[0], at[1], at[2]), (0.1, 0.1, 0.1))
+            else:
+                raise MotionValueError(f"unknown prop kind {kind!r}; valid: sphere, bar, box")
+            self.props.append(prop)
+            self.save_settings()
+            return prop
+
+    def move_prop(self, prop_id: str, position: ArrayLike) -> Prop:
+        """Move a prop's centre to ``position`` [m]."""
+        with self.lock:
+            i, p = self._prop(prop_id)
+            self.props[i] = moved_prop(p, position)
+            self.save_settings()
+            return self.props[i]
+
+    def resize_prop(self, prop_id: str, size: float) -> Prop:
+        """Set a prop's radius (sphere, bar) or half-size (box) [m]."""
+        with self.lock:
+            i, p = self._prop(prop_id)
+            d = p.to_dict()
+            if isinstance(p, Box):
+                d["half_extents"] = [float(size)] * 3
+            else:
+                d["radius"] = float(size)
+            self.props[i] = prop_from_dict(d)
+            self.save_settings()
+            return self.props[i]
+
+    def remove_prop(self, prop_id: str) -> None:
+        with self.lock:
+            i, _ = self._prop(prop_id)
+            del self.props[i]
+            self.save_settings()
+
+    def prop_center(self, prop: Prop) -> NDArray[np.float64]:
+        if isinstance(prop, Bar):
+            return (np.asarray(prop.start) + np.asarray(prop.end)) / 2
+        return np.asarray(prop.center, dtype=float)
+
+    def _prop(self, prop_id: str) -> tuple[int, Prop]:
+        for i, p in enumerate(self.props):
+            if p.id == prop_id:
+                return i, p
+        raise MotionValueError(f"no prop {prop_id!r}; props: {', '.join(p.id for p in self.props) or 'none'}")
+
+    def touching(
+        self, frame: int | None = None, *, moved: Mapping[str, ArrayLike] | None = None
+    ) -> dict[str, bool]:
+        """Per prop id: does the body touch it at ``frame`` (default the current one)?
+
+        ``moved`` gives props at other centres (a prop being dragged), by id.
+        """
+        with self.lock:
+            if not self.props:
+                return {}
+            f = self.frame if frame is None else frame
+            props = [moved_prop(p, moved[p.id]) if moved and p.id in moved else p for p in self.props]
+            report = check_contacts(self.motion[f], props, model=self.model)
+            return {k: bool(v[0]) for k, v in report.touching.items()}
+
+    # --- history ----------------------------------------------------------------------------------------
+
+    @property
+    def session_step(self) -> int:
+        return len(self.session.history)
+
+    def undo(self) -> Motion:
+        with self.lock:
+            self.commit()
+            step = self.session_step
+            motion = self.session.undo()
+            if step in self._rekeys:
+                self.keys = list(self._rekeys[step][0])
+                self.speeds = {}
+            self._clamp_frame()
+            self.message = "undone"
+            self.save_settings()
+            return motion
+
+    def redo(self) -> Motion:
+        with self.lock:
+            self.commit()
+            motion = self.session.redo()
+            step = self.session_step
+            if step in self._rekeys:
+                self.keys = list(self._rekeys[step][1])
+                self.speeds = {}
+            self._clamp_frame()
+            self.message = "redone"
+            self.save_settings()
+            return motion
+
+    def _clamp_frame(self) -> None:
+        self.frame = int(min(max(self.frame, 0), self.session.motion.num_frames - 1))
+
+    def set_frame(self, frame: int) -> int:
+        with self.lock:
+            self.commit()
+            self.frame = int(min(max(int(frame), 0), self.num_frames - 1))
+            return self.frame
+
+    # --- export -----------------------------------------------------------------------------------------
+
+    def export(self, path: str | Path, *, overwrite: bool = False) -> Path:
+        """Write the current motion to ``path`` (format by ending), atomically."""
+        with self.lock:
+            self.commit()
+            return save(self.session.motion, path, overwrite=overwrite)
+
+    def export_bytes(self, extension: str) -> tuple[str, bytes]:
+        """The current motion as a file of the format with this ending: ``(file name, content)``."""
+        with self.lock:
+            self.commit()
+            fmt = format_for(Path("x" + extension), writing=True)
+            assert fmt.dumps is not None
+            data = fmt.dumps(self.session.motion)
+            stem = Path(str(self.session.source or "motion")).stem or "motion"
+            return f"{stem}-edited{extension}", data.encode("utf-8") if isinstance(data, str) else data
+
+    # --- validation -------------------------------------------------------------------------------------
+
+    def validation(self) -> Any:
+        """The Motion-Sphere validation of the session's motion (cached per motion)."""
+        from ..sphere import validate
+
+        with self.lock:
+            m = self.session.motion
+            if self._validation is None or self._validation[0] != id(m):
+                self._validation = (id(m), validate(m, props=self.props, model=self.model))
+            return self._validation[1]
+
+    # --- persistence ------------------------------------------------------------------------------------
+
+    def settings(self) -> dict[str, Any]:
+        """The editor settings as JSON data (everything but the motion, which the session keeps)."""
+        return {
+            "format": _SETTINGS_FORMAT,
+            "version": 1,
+            "frame": self.frame,
+            "selected": self.selected,
+            "mode": self.mode,
+            "scope": self.scope,
+            "window": self.window,
+            "falloff": self.falloff,
+            "foot_mode": self.foot_mode,
+            "props_stop": self.props_stop,
+            "props": [p.to_dict() for p in self.props],
+            "keys": list(self.keys),
+            "speeds": {str(k): v for k, v in self.speeds.items()},
+            "rekeys": {str(k): [a, b] for k, (a, b) in self._rekeys.items()},
+            "loop": self.loop,
+            "speed": self.speed,
+        }
+
+    def apply_settings(self, data: Mapping[str, Any]) -> None:
+        """Restore :meth:`settings` (unknown or bad entries are ignored, not fatal)."""
+        with self.lock:
+            try:
+                self.frame = int(data.get("frame", 0))
+                if data.get("selected") in self.session.motion.skeleton.names:
+                    self.selected = data["selected"]
+                self.mode = data.get("mode") if data.get("mode") in ("fk", "ik") else self.mode
+                self.scope = data.get("scope") if data.get("scope") in SCOPES else self.scope
+                self.window = int(data.get("window", self.window))
+                self.falloff = data.get("falloff") if data.get("falloff") in FALLOFFS else self.falloff
+                self.foot_mode = (
+                    data.get("foot_mode") if data.get("foot_mode") in ("fixed", "free") else "fixed"
+                )
+                self.props_stop = bool(data.get("props_stop", True))
+                self.props = [prop_from_dict(p) for p in data.get("props", [])]
+                self.keys = sorted(int(k) for k in data.get("keys", []))
+                self.speeds = {int(k): v for k, v in data.get("speeds", {}).items() if v in SPEEDS}
+                self._rekeys = {int(k): (list(a), list(b)) for k, (a, b) in data.get("rekeys", {}).items()}
+                self.loop = bool(data.get("loop", True))
+                self.speed = float(data.get("speed", 1.0))
+            except (TypeError, ValueError, MotionError):
+                self.message = "some editor settings could not be restored"
+            self._clamp_frame()
+
+    def save_settings(self) -> None:
+        path = self.settings_file
+        if path is None:
+            return
+        path.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write(path, json.dumps(self.settings(), indent=1) + "\n", overwrite=True)
+
+    @classmethod
+    def recover(cls, autosave_dir: str | Path, tab: str) -> EditorState | None:
+        """The tab's state from its autosave files, or ``None`` if there are none (or unreadable)."""
+        d = Path(autosave_dir)
+        side = d / f"{tab}.session.json"
+        if not side.exists():
+            return None
+        try:
+            import warnings
+
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                session = EditSession.recover(side)
+        except MotionError:
+            return None
+        state = cls(session.motion, autosave_dir=d, tab=tab, session=session)
+        try:
+            settings = json.loads((d / f"{tab}.editor.json").read_text("utf-8"))
+        except (OSError, ValueError):
+            settings = {}
+        if isinstance(settings, dict):
+            state.apply_settings(settings)
+        state.message = "restored the autosaved session"
+        return state
+
+    def close(self) -> None:
+        """Commit a drag under way (the autosave then holds everything)."""
+        with self.lock:
+            self.commit()
+            self.save_settings()
+
+    def __repr__(self) -> str:
+        return f"EditorState(tab {self.tab}, {self.motion!r}, frame {self.frame}, step {self.session_step})"
