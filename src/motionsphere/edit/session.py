@@ -63,8 +63,21 @@ class Operation:
         return inspect.getdoc(self.fn) or ""
 
 
-def _rotate_joint(motion, *, joint, dof, angle, frames=None, limits="humanoid", degrees=False, model=None):
-    """Turn a joint about one DoF at some frames (:func:`~motionsphere.edit.fk.rotate_joint`)."""
+def _rotate_joint(
+    motion, *, joint, dof, angle, frames=None, limits="humanoid", degrees=False, props=None, model=None
+):
+    """Turn a joint about one DoF at some frames (:func:`~motionsphere.edit.fk.rotate_joint`).
+
+    With ``props`` (prop dicts) the turn stops where a segment would enter one, another segment
+    or the ground (:func:`motionsphere.constraints.stops.rotate_joint_constrained`).
+    """
+    if props:
+        from ..constraints.stops import rotate_joint_constrained
+
+        out, report = rotate_joint_constrained(
+            motion, joint, dof, angle, frames=frames, limits=limits, degrees=degrees, model=model, props=props
+        )
+        return out, report
     return rotate_joint(
         motion,
         joint,
@@ -186,10 +199,34 @@ def _reach_layer(
     model=None,
     **options,
 ):
-    """Reach a target [m] at one frame by IK and spread the change over a scope."""
+    """Reach a target [m] at one frame by IK and spread the change over a scope.
+
+    With ``props`` (prop dicts: spheres, bars, boxes, the ground) the reach stops where a segment
+    touches one (a target sphere: the hand on its surface), and every frame of the window keeps as
+    much of the change as the constraints admit
+    (:func:`motionsphere.constraints.stops.displace_constrained`).
+    """
     from ..kinematics.ik import reach
 
     kw = _reach_options(reach, options, limits, model)
+    if kw.get("props"):
+        from ..constraints.stops import displace_constrained
+
+        f = int(frame_indices(motion, frame)[0])
+        one, info = _call(reach, motion[f], effector, target, **kw)
+        out, _ = displace_constrained(
+            motion,
+            f,
+            one,
+            scope=scope,
+            keys=keys,
+            window=None if window is None else tuple(window),
+            falloff=falloff,
+            limits=limits,
+            model=model,
+            props=kw["props"],
+        )
+        return out, info
     return edit_with_layer(
         motion,
         frame,

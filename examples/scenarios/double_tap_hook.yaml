@@ -1,0 +1,36 @@
+# The paper's scenario (a), Fig. 6(a): a single-tap right hook edited into a double tap that hits a
+# distant target sphere twice, the hand stopping at the sphere.
+#
+#   motionsphere scenario run examples/scenarios/double_tap_hook.yaml \
+#       --data-root ../shared/data/openia-unit-motions -o double_tap.bvh
+format: motionsphere-scenario
+version: 1
+scenario: double-tap hook
+description: >
+  RHS_UM05 (short-range right hook, from the attention pose to the hit) is cut at the hit, brought
+  inside the joint limits, its hit moved onto a target sphere beyond the sensed reach
+  (the hand stops at the sphere's surface), and the span from the pull-back to the hit is played
+  back and forth so that the hand hits the target twice; the hit pose is then held.
+humanoid: {variant: male, height: 1.75}
+motions:
+  hook: {path: right-arm/RHS_UM05.txt, fps: 60}
+motion: hook
+props:
+  - {kind: sphere, id: target, center: [0.90, 0.155, 1.256], radius: 0.06}   # 4.6 cm beyond the sensed hit
+steps:
+  - project_limits: {}                       # the sensed motion leaves the elbow's range: bring it inside
+  - trim: {start: 0, stop: hit + 1}          # up to the frame where the hook lands
+  - reach:                                    # the hit moves to the distant target; the hand stops at it
+      effector: r_hand
+      target: target
+      frame: last
+      window: [last - 16, last]
+  - duplicate: {start: last - 14, stop: end, pingpong: true}   # pull back and hit again: a double tap
+  - duplicate: {start: last, times: 20}      # hold the second hit for a third of a second
+outputs:
+  - double_tap_hook.bvh
+  - double_tap_hook.json
+checks:
+  touch:
+    - {effector: r_hand, target: target}
+  tolerance: 0.01
