@@ -227,8 +227,8 @@ class ClientUI:
             if message.size_bytes > MAX_UPLOAD_BYTES:
                 getattr(gui, "_current_file_upload_states", {}).pop(message.transfer_uuid, None)
                 self.show_error(
-                    f"{message.filename}: the file is {message.size_bytes / 1e6:.1f} MB; uploads are "
-                    f"limited to {MAX_UPLOAD_BYTES / 1e6:.0f} MB"
+                    f"{message.filename}: the file is {message.size_bytes / 2**20:.1f} MB; uploads are "
+                    f"limited to {MAX_UPLOAD_BYTES / 2**20:.0f} MB"
                 )
 
         try:

@@ -230,8 +230,8 @@ class EditorState:
         base = Path(str(name)).name or "upload"
         if len(content) > MAX_UPLOAD_BYTES:
             raise FormatError(
-                f"the file is {len(content) / 1e6:.1f} MB; uploads are limited to "
-                f"{MAX_UPLOAD_BYTES / 1e6:.0f} MB",
+                f"the file is {len(content) / 2**20:.1f} MB; uploads are limited to "
+                f"{MAX_UPLOAD_BYTES / 2**20:.0f} MB",
                 path=base,
             )
         suffix = Path(base).suffix.lower()

@@ -1,0 +1,260 @@
+"""The editor's server-side model (no browser): EditorState and TabStore over an EditSession."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import require_shared_data
+
+import motionsphere as ms
+from motionsphere.demo import boxing_hook
+from motionsphere.editor.state import MAX_UPLOAD_BYTES, EditorState, writable_extensions
+from motionsphere.editor.store import TabStore
+from motionsphere.errors import FormatError, MotionValueError
+
+HAND = 4  # r_hand in the humanoid's joint order
+
+
+@pytest.fixture(scope="module")
+def hook() -> ms.Motion:
+    return boxing_hook()
+
+
+@pytest.fixture
+def state(hook, tmp_path) -> EditorState:
+    s = EditorState(hook, autosave_dir=tmp_path, tab="tab0001")
+    s.frame = 38
+    return s
+
+
+def test_ik_drag_moves_the_hand_within_the_window_only(state, hook):
+    target = hook.global_positions[38, HAND] + [0.08, -0.05, 0.04]
+    r = state.reach("r_hand", target)
+    m = state.motion
+    assert r.reached and r.distance < 1e-6
+    np.testing.assert_allclose(m.global_positions[38, HAND], target, atol=1e-9)
+    a, b = 38 - state.window, 38 + state.window
+    assert np.array_equal(m.local_rotations[: a + 1], hook.local_rotations[: a + 1])
+    assert np.array_equal(m.local_rotations[b:], hook.local_rotations[b:])
+    assert not np.array_equal(m.local_rotations[a + 1 : b], hook.local_rotations[a + 1 : b])
+    assert [h["op"] for h in state.session.history] == ["reach_layer"]
+
+
+def test_a_previewed_drag_is_one_step_equal_to_its_preview(state, hook):
+    t0 = hook.global_positions[38, HAND]
+    for k in range(1, 6):  # a drag: five updates, none recorded
+        state.reach("r_hand", t0 + [0.02 * k, 0, 0], preview=True)
+        assert state.session_step == 0
+    shown = state.motion
+    state.commit()
+    assert state.session_step == 1
+    assert np.array_equal(state.motion.local_rotations, shown.local_rotations)
+    assert state.undo() is hook or np.array_equal(state.motion.local_rotations, hook.local_rotations)
+
+
+def test_unreachable_target_gives_the_closest_valid_pose(state, hook):
+    shoulder = hook.global_positions[38, 2]
+    far = shoulder + np.array([2.0, 0.0, 0.0])
+    r = state.reach("r_hand", far)
+    assert not r.reached and r.distance > 1.0
+    hand = state.motion.global_positions[38, HAND]
+    direction = (hand - shoulder) / np.linalg.norm(hand - shoulder)
+    assert direction[0] > 0.95  # the arm points at the target, as far as it goes
+
+
+def test_fk_stops_at_the_joint_limit_and_says_so(state):
+    state.selected = "r_lower_arm"
+    state.set_dofs({"flexion": 200.0})
+    assert state.dof_values()["flexion"] == pytest.approx(150.0)
+    assert state.last_info.any_clamped
+    lo, hi = state.dof_limits()["flexion"]
+    assert (lo, hi) == (0.0, 150.0)
+
+
+def test_rotation_gizmo_turns_within_the_dof(state):
+    state.selected = "r_lower_arm"
+    m = state.motion
+    parent = m.global_rotations[38, 2]  # r_upper_arm
+    bend = ms.humanoid().joint("r_lower_arm").rotation([np.radians(40.0)])
+    state.rotate_to(ms.rotations.quat_multiply(parent, bend))
+    assert state.dof_values()["flexion"] == pytest.approx(40.0, abs=1e-6)
+
+
+def test_fixed_feet_keep_the_feet_when_the_pelvis_drops(state, hook):
+    feet = [10, 13]
+    root = hook.root_positions[38] + [0.0, 0.0, -0.08]
+    state.move_pelvis(root)
+    np.testing.assert_allclose(
+        state.motion.global_positions[38, feet], hook.global_positions[38, feet], atol=1e-6
+    )
+    assert state.motion.root_positions[38, 2] == pytest.approx(root[2])
+    state.undo()
+    state.foot_mode = "free"
+    state.move_pelvis(root)
+    drop = hook.global_positions[38, feet, 2] - state.motion.global_positions[38, feet, 2]
+    np.testing.assert_allclose(drop, 0.08, atol=1e-9)
+
+
+def test_chest_bend_carries_the_arms(state, hook):
+    state.selected = "chest"
+    state.set_dofs({"flexion": 40.0})
+    moved = np.linalg.norm(
+        state.motion.global_positions[38, [2, 3, 4]] - hook.global_positions[38, [2, 3, 4]], axis=1
+    )
+    assert (moved > 0.05).all()
+    assert np.array_equal(state.motion.global_positions[38, [10, 13]], hook.global_positions[38, [10, 13]])
+
+
+def test_scopes(state, hook):
+    state.selected = "r_lower_arm"
+    state.scope = "this frame"
+    state.set_dofs({"flexion": 30.0})
+    changed = np.flatnonzero(np.any(state.motion.local_rotations != hook.local_rotations, axis=(1, 2)))
+    assert changed.tolist() == [38]
+    state.undo()
+    state.keys = [18, 60]
+    state.scope = "between keyframes"
+    state.set_dofs({"flexion": 30.0})
+    changed = np.flatnonzero(np.any(state.motion.local_rotations != hook.local_rotations, axis=(1, 2)))
+    assert changed.min() > 18 and changed.max() < 60
+    state.undo()
+    state.scope = "whole motion"
+    state.set_dofs({"flexion": 30.0})
+    changed = np.flatnonzero(np.any(state.motion.local_rotations != hook.local_rotations, axis=(1, 2)))
+    assert changed.size == hook.num_frames
+
+
+def test_keyframes_rebuild_changes_the_motion_and_undo_restores_keys(state, hook):
+    for f in (0, 40, 80):
+        state.capture_key(f)
+    state.set_speed(0, "fast")
+    state.set_speed(1, "slow")
+    out = state.rebuild()
+    fast, slow = ms.edit.keyframes.INTERMEDIATE["fast"], ms.edit.keyframes.INTERMEDIATE["slow"]
+    assert out.num_frames == fast + slow + 3
+    assert state.keys == [0, fast + 1, fast + slow + 2]
+    q_new = out.local_rotations[fast + 1]
+    q_old = hook.local_rotations[40]
+    assert np.allclose(np.abs(np.sum(q_new * q_old, axis=-1)), 1.0, atol=1e-12)  # the key pose is kept
+    state.undo()
+    assert state.keys == [0, 40, 80] and state.motion.num_frames == hook.num_frames
+    state.redo()
+    assert state.keys == [0, fast + 1, fast + slow + 2]
+
+
+def test_rebuild_needs_two_keys(state):
+    state.capture_key(3)
+    with pytest.raises(MotionValueError, match="two keys"):
+        state.rebuild()
+
+
+def test_author_from_scratch(state):
+    state.new_from_attention(31)
+    assert state.motion.num_frames == 31 and state.keys == [0]
+    assert np.all(state.motion.local_rotations[..., 0] == 1.0)
+    state.frame = 30
+    state.selected = "r_upper_arm"
+    state.set_dofs({"flexion": 90.0})
+    state.capture_key()
+    state.set_speed(0, "medium")
+    out = state.rebuild()
+    mid = ms.edit.keyframes.INTERMEDIATE["medium"]
+    assert out.num_frames == mid + 2
+    assert ms.edit.fk.joint_dofs(out, "r_upper_arm", frames=[-1], degrees=True)["flexion"][
+        0
+    ] == pytest.approx(90.0)
+
+
+def test_props_touching_and_moving(state):
+    state.frame = 38
+    hand = state.motion.global_positions[38, HAND]
+    p = state.add_prop("sphere", hand + [0.0, 0.0, 0.5])
+    assert state.touching() == {p.id: False}
+    assert state.touching(moved={p.id: hand}) == {p.id: True}
+    state.move_prop(p.id, hand)
+    assert state.touching() == {p.id: True}
+    bar = state.add_prop("bar", hand + [0.0, 0.0, 1.0])
+    moved = state.move_prop(bar.id, [0.0, 0.0, 3.0])
+    assert np.allclose((np.add(moved.start, moved.end)) / 2, [0, 0, 3.0])
+    state.remove_prop(p.id)
+    assert [q.id for q in state.props] == [bar.id]
+
+
+def test_export_writes_a_file_that_loads_back_equal(state, tmp_path):
+    state.reach("r_hand", state.motion.global_positions[38, HAND] + [0.05, 0, 0])
+    path = state.export(tmp_path / "out.csv")
+    back = ms.load(path)
+    np.testing.assert_allclose(back.global_positions, state.motion.global_positions, atol=1e-12)
+    with pytest.raises(ms.FileExists):
+        state.export(tmp_path / "out.csv")
+    name, data = state.export_bytes(".bvh")
+    assert name.endswith(".bvh") and data.startswith(b"HIERARCHY")
+    assert ".bvh" in writable_extensions() and ".csv" in writable_extensions()
+
+
+def test_upload_reads_with_the_normal_readers(state, hook):
+    _, data = EditorState(hook).export_bytes(".bvh")
+    state.load_upload("../../etc/my hook.bvh", data)
+    assert state.motion.num_frames == hook.num_frames and state.session_step == 0
+    np.testing.assert_allclose(state.motion.global_positions, hook.global_positions, atol=1e-6)
+
+
+def test_upload_errors_name_the_uploaded_file(state):
+    with pytest.raises(FormatError, match=r"^broken\.bvh") as e:
+        state.load_upload("broken.bvh", b"HIERARCHY\nROOT pelvis\n{ OFFSET 0 0\n")
+    assert "motionsphere-upload" not in str(e.value)
+    with pytest.raises(FormatError, match="limited to 50 MB"):
+        state.load_upload("big.bvh", b"x" * (MAX_UPLOAD_BYTES + 1))
+    with pytest.raises(FormatError, match="no format"):
+        state.load_upload("notes.xyz", b"hello")
+
+
+def test_upload_maps_a_cmu_bvh_onto_the_humanoid(state):
+    path = next(require_shared_data("bvh-cmu").rglob("*.bvh"))
+    state.load_upload(path.name, path.read_bytes())
+    assert state.motion.skeleton.names[:14] == ms.SEGMENTS
+
+
+def test_body_variant_and_height(state, hook):
+    state.set_body("female", 1.6)
+    assert state.model.variant == "female" and state.model.height == pytest.approx(1.6)
+    assert np.array_equal(state.motion.local_rotations, hook.local_rotations)
+    assert state.motion.metadata["humanoid"] == {"variant": "female", "height": pytest.approx(1.6)}
+    with pytest.raises(MotionValueError, match="variant"):
+        state.set_body("robot", 1.6)
+
+
+def test_autosave_recovers_motion_history_and_settings(state, tmp_path, hook):
+    state.reach("r_hand", hook.global_positions[38, HAND] + [0.05, 0.02, 0])
+    state.capture_key(38)
+    state.add_prop("box")
+    state.selected = "l_lower_leg"
+    state.save_settings()
+    back = EditorState.recover(tmp_path, "tab0001")
+    assert back is not None
+    assert np.array_equal(back.motion.local_rotations, state.motion.local_rotations)
+    assert back.keys == [38] and [p.id for p in back.props] == ["box1"]
+    assert back.frame == 38 and back.selected == "l_lower_leg"
+    back.undo()
+    assert np.array_equal(back.motion.local_rotations, hook.local_rotations)
+    assert EditorState.recover(tmp_path, "nosuchtab") is None
+
+
+def test_tab_store_keeps_tabs_apart_and_reloads_restore(tmp_path, hook):
+    store = TabStore(lambda: (hook, None), tmp_path)
+    a_id, a, restored = store.attach(None, client_id=1)
+    assert not restored
+    b_id, b, _ = store.attach("freshtab01", client_id=2)
+    assert a_id != b_id and a is not b
+    a.frame = 38
+    a.reach("r_hand", hook.global_positions[38, HAND] + [0.06, 0, 0])
+    assert b.session_step == 0 and np.array_equal(b.motion.local_rotations, hook.local_rotations)
+    store.detach(a_id, 1)  # a reload: the page leaves and comes back with its tab id
+    again_id, again, restored = store.attach(a_id, client_id=3)
+    assert again_id == a_id and again is a and restored
+    dup_id, dup, _ = store.attach(a_id, client_id=4)  # a duplicated tab (same sessionStorage)
+    assert dup_id != a_id and dup is not a
+    assert np.array_equal(dup.motion.local_rotations, a.motion.local_rotations)
+    fresh = TabStore(lambda: (hook, None), tmp_path)  # a restarted server
+    _, back, restored = fresh.attach(a_id, client_id=9)
+    assert restored and np.array_equal(back.motion.local_rotations, a.motion.local_rotations)
