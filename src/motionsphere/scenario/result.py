@@ -55,6 +55,9 @@ class ScenarioResult:
         The scenario's touch checks, each with its distance and ``ok``.
     validation : ValidationReport or None
         The Motion-Sphere validation (:func:`motionsphere.validate`), if run.
+    sources : MotionSources
+        How the run resolved motion references (``EditSession.replay(base, history,
+        sources=result.sources)`` gives ``motion`` again).
     """
 
     scenario: Scenario
@@ -67,7 +70,7 @@ class ScenarioResult:
     limits: dict[str, Any]
     checks: list[dict[str, Any]]
     validation: Any = None
-    infos: tuple[Any, ...] = field(default=(), repr=False)
+    sources: Any = field(default=None, repr=False)
 
     @classmethod
     def build(cls, scenario: Scenario, session: Any, model: Any, *, validate: bool = True) -> ScenarioResult:
@@ -139,6 +142,7 @@ class ScenarioResult:
             limits=limits,
             checks=checks,
             validation=report,
+            sources=session.sources,
         )
 
     # --- verdicts --------------------------------------------------------------------------------
