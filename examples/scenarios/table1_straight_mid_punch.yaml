@@ -15,7 +15,7 @@ description: >
 humanoid: {variant: male, height: 1.75}
 motion: right-arm/RSL_UM04.txt
 props:
-  - {kind: sphere, id: target, center: [0.94, 0.45, 1.36], radius: 0.05}
+  - {kind: sphere, id: target, center: [0.90, 0.40, 1.38], radius: 0.05}
 steps:
   - project_limits: {}
   - reach: {effector: r_hand, target: target, frame: hit, window: [hit - 20, hit + 30]}
