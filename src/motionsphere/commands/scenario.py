@@ -1,9 +1,96 @@
-"""The ``motionsphere scenario`` command(s)."""
+"""The ``motionsphere scenario`` command group: run or check a scenario file."""
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+from typing import Annotated, Any
+
 import typer
+
+DataRoot = Annotated[
+    Path | None,
+    typer.Option("--data-root", help="Folder relative motion paths are also looked for in."),
+]
+Overrides = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--set", "-s", help="Override KEY=VALUE by dotted path (repeatable), e.g. -s steps.2.speed=fast."
+    ),
+]
+
+
+def _overrides(items: list[str] | None) -> dict[str, Any]:
+    from ..errors import MotionValueError
+
+    out: dict[str, Any] = {}
+    for item in items or ():
+        key, sep, raw = item.partition("=")
+        if not sep or not key.strip():
+            raise MotionValueError(f"override {item!r} is not KEY=VALUE")
+        try:
+            value = json.loads(raw)
+        except json.JSONDecodeError:
+            value = raw
+        out[key.strip()] = value
+    return out
 
 
 def register(app: typer.Typer) -> None:
-    """Add this module's commands to ``app``."""
+    """Add ``scenario run`` and ``scenario check`` to ``app``."""
+    group = typer.Typer(no_args_is_help=True, help="Run or check scenario files (YAML).")
+    app.add_typer(group, name="scenario")
+
+    @group.command("run")
+    def run(
+        file: Annotated[Path, typer.Argument(help="A scenario file (YAML).")],
+        out: Annotated[
+            Path | None, typer.Option("--out", "-o", help="Write the motion here (any writable format).")
+        ] = None,
+        data_root: DataRoot = None,
+        report: Annotated[Path | None, typer.Option(help="Also write the JSON report here.")] = None,
+        out_dir: Annotated[
+            Path | None, typer.Option(help="Without -o: folder for the scenario's outputs (default: here).")
+        ] = None,
+        overwrite: Annotated[bool, typer.Option(help="Replace existing output files.")] = False,
+        as_json: Annotated[bool, typer.Option("--json", help="Print the report as JSON.")] = False,
+        set_: Overrides = None,
+    ) -> None:
+        """Run a scenario; write the motion (and report). Exit code 1 when a check fails."""
+        from ..scenario import Output, run_scenario
+
+        result = run_scenario(file, data_root=data_root, overrides=_overrides(set_))
+        if out is not None or report is not None:
+            items = [Output(str(out), "motion")] if out is not None else []
+            items += [Output(str(report), "report")] if report is not None else []
+            written = result.save(*items, overwrite=overwrite)
+        else:
+            written = result.save(out_dir=out_dir, overwrite=overwrite)
+        typer.echo(json.dumps(result.to_dict(), indent=2) if as_json else str(result))
+        for p in written:
+            typer.echo(f"wrote {p}", err=as_json)
+        if not result.ok:
+            raise typer.Exit(1)
+
+    @group.command("check")
+    def check(
+        file: Annotated[Path, typer.Argument(help="A scenario file (YAML).")],
+        data_root: DataRoot = None,
+        set_: Overrides = None,
+    ) -> None:
+        """Validate a scenario file without running it; also checks that its motions can be found."""
+        from ..edit.session import MotionSources
+        from ..errors import MotionValueError
+        from ..scenario import load_scenario
+
+        sc = load_scenario(file, overrides=_overrides(set_))
+        base = sc.source.parent if sc.source is not None else None
+        src = MotionSources(base_dir=base, data_root=data_root)
+        refs = [m.ref for m in sc.motions.values()] + ([] if sc.motion in sc.motions else [sc.motion])
+        for ref in refs:
+            if ref.startswith("library:"):
+                continue
+            if not any(p.is_file() for p in src.candidates(ref)):
+                tried = ", ".join(str(p) for p in src.candidates(ref))
+                raise MotionValueError(f"{file}: motion {ref!r} not found (tried {tried})")
+        typer.echo(f"{file}: ok — scenario {sc.name!r}, {len(sc.steps)} steps, {len(sc.props)} props")
