@@ -205,9 +205,11 @@ def _check_parameter(name: str, kind: str, spec: Any) -> Any:
         if not isinstance(spec, dict) or not spec:
             raise MotionValueError("one_of: give {option name: {dotted.path: value, ...}}")
         for option, bundle in spec.items():
-            if not isinstance(bundle, dict) or not bundle or not all(isinstance(k, str) for k in bundle):
+            if bundle is None:  # an option that keeps the scenario as it is
+                continue
+            if not isinstance(bundle, dict) or not all(isinstance(k, str) for k in bundle):
                 raise MotionValueError(f"one_of option {option!r} must map dotted paths to values")
-        return {str(k): dict(v) for k, v in spec.items()}
+        return {str(k): dict(v or {}) for k, v in spec.items()}
     raise MotionValueError(f"unknown kind {kind!r}; kinds: {', '.join(_KINDS)}")
 
 
