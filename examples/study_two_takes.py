@@ -142,7 +142,8 @@ def run(out: Path, *, html: bool = True) -> dict:
     ]
     out.mkdir(parents=True, exist_ok=True)
     write = {"overwrite": True}
-    text = markdown(reports) + "\n" + markdown(reports, groups=False, measures=("deviation", "position"))
+    per_segment = comparison_tables(reports, groups=False, measures=("deviation", "position"))
+    text = markdown(reports) + "".join("\n" + t.to_markdown() for t in per_segment)
     (out / "tables.md").write_text(text, encoding="utf-8")
     tables = comparison_tables(reports, measures=("deviation", "swing", "twist", "position"))
     (out / "tables.csv").write_text("\n".join(f"# {t.title} [{t.unit}]\n{t.to_csv()}" for t in tables))
