@@ -76,6 +76,7 @@ _TOP = {
     "checks": "{touch: [{effector, target}], tolerance: metres}",
 }
 _OUTPUT_KINDS = ("motion", "report", "history", "scenario")
+_SECTIONS = ("humanoid", "motions", "constraints", "checks")  # optional mappings overrides may create
 
 
 class ScenarioError(FormatError):
@@ -252,6 +253,8 @@ def _override(data: dict[str, Any], key: str, value: Any, source: Path | None) -
             if last:
                 node[part] = value
                 return
+            if part not in node and i == 0 and part in _SECTIONS:
+                node[part] = {}  # an optional section the file leaves out
             if part not in node:
                 raise ScenarioError(f"override {key!r}: {where} does not exist", path=source, field=key)
             node = node[part]

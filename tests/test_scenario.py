@@ -1,0 +1,306 @@
+"""Scenario files: safe validated loading with file/line/field errors, overrides, the runner, the
+paper's three boxing scenarios and the Table 1 use case on the authors' unit motions, replay, CLI."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import motionsphere as ms
+from motionsphere.cli import main
+from motionsphere.constraints.contacts import MIN_DEPTH
+from motionsphere.edit import EditSession, MotionSources
+from motionsphere.errors import FormatError
+from motionsphere.kinematics.limits import JointLimits
+from motionsphere.scenario import ScenarioError, frame_value, load_scenario, scenario_from_session
+
+from conftest import require_shared_data
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLES = ROOT / "examples" / "scenarios"
+PAPER = ["double_tap_hook.yaml", "two_targets_bar.yaml", "two_targets_two_bars.yaml"]
+TABLE1 = {
+    "table1_lower_straight_punch.yaml": 190,
+    "table1_upper_straight_punch.yaml": 280,
+    "table1_straight_mid_punch.yaml": 510,
+}
+
+
+@pytest.fixture(scope="module")
+def data_root() -> Path:
+    return require_shared_data("openia-unit-motions")
+
+
+def write(tmp_path: Path, text: str, name: str = "s.yaml") -> Path:
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+MINIMAL = """\
+scenario: tiny
+motion: right-arm/RHS_UM05.txt
+props:
+  - {kind: sphere, id: target, center: [0.9, 0.1, 1.3], radius: 0.05}
+steps:
+  - trim: {start: 0, stop: 40}
+  - resample: {speed: fast}
+"""
+
+
+# --- the paper's scenarios ---------------------------------------------------------------------------
+
+
+def assert_scenario_holds(result: ms.ScenarioResult) -> None:
+    """The hand touches its target, no segment crosses a bar, no joint leaves its limits: checked on
+    the result's motion itself, not only on the result's own summary."""
+    motion, sc = result.motion, result.scenario
+    model = ms.humanoid(sc.humanoid.variant, sc.humanoid.height)
+    contacts = ms.check_contacts(motion, sc.props, model=model)
+    assert sc.touch, "a paper scenario names what must touch what"
+    for check in sc.touch:
+        gap = contacts.prop_gap[check.target][:, contacts.segments.index(check.effector)]
+        assert max(float(gap.min()), 0.0) <= 0.01, (
+            f"{check.effector} misses {check.target} by {gap.min():.4f} m"
+        )
+    for p in sc.props:
+        if p.kind == "bar":
+            assert float(contacts.prop_depth[p.id].max()) <= MIN_DEPTH, f"a segment crosses {p.id}"
+    excess = JointLimits.from_humanoid(model).violations(motion)
+    assert float(np.degrees(excess.max())) <= 1e-6
+    assert result.ok and all(c["ok"] for c in result.checks) and result.no_bar_crossed
+    assert result.limits["inside"]
+
+
+@pytest.mark.parametrize("name", PAPER)
+def test_paper_scenarios_touch_their_targets_within_bars_and_limits(name, data_root):
+    result = ms.run_scenario(EXAMPLES / name, data_root=data_root)
+    assert_scenario_holds(result)
+    assert result.validation is not None
+    # the target is beyond what the sensed motion reached: the edit made the touch
+    base_gaps = ms.check_contacts(result.base, result.scenario.props).prop_gap
+    assert any(float(base_gaps[c.target].min()) > 0.005 for c in result.scenario.touch)
+    # the run's history replays to the identical motion
+    again = EditSession.replay(result.base, result.history, sources=result.sources)
+    assert np.array_equal(again.local_rotations, result.motion.local_rotations)
+    assert np.array_equal(again.root_positions, result.motion.root_positions)
+
+
+def test_double_tap_hits_the_target_twice(data_root):
+    r = ms.run_scenario(EXAMPLES / "double_tap_hook.yaml", data_root=data_root, validate=False)
+    k = r.contacts.segments.index("r_hand")
+    touching = r.contacts.prop_gap["target"][:, k] <= 0.01
+    runs = np.flatnonzero(np.diff(touching.astype(int)) == 1)  # starts of touching runs after frame 0
+    assert len(runs) + int(touching[0]) == 2
+    assert r.motion.num_frames > r.base.num_frames // 2
+
+
+def test_scenario_c_mirrors_the_right_arm_onto_the_left(data_root):
+    r = ms.run_scenario(EXAMPLES / "two_targets_two_bars.yaml", data_root=data_root, validate=False)
+    assert [h["op"] for h in r.history] == [
+        "project_limits",
+        "trim",
+        "reach_layer",
+        "mirror_limb",
+        "reach_layer",
+    ]
+    sk = r.motion.skeleton
+    # away from the left reach's window, the left forearm moves as the mirrored right forearm
+    f = 5
+    li, ri = sk.index("l_lower_arm"), sk.index("r_lower_arm")
+    assert np.array_equal(r.motion.local_rotations[f, li], r.motion.local_rotations[f, ri] * [1, -1, 1, -1])
+
+
+@pytest.mark.parametrize("name, frames", sorted(TABLE1.items()))
+def test_table1_variations(name, frames, data_root):
+    result = ms.run_scenario(EXAMPLES / name, data_root=data_root, validate=False)
+    assert result.motion.num_frames == frames
+    assert_scenario_holds(result)
+
+
+def test_to_dict_is_json_and_str_is_readable(data_root, tmp_path):
+    r = ms.run_scenario(EXAMPLES / "two_targets_bar.yaml", data_root=data_root, validate=False)
+    d = json.loads(json.dumps(r.to_dict()))
+    assert d["ok"] and set(d["targets"]) == {"target_right", "target_left"}
+    assert d["bars"]["bar"]["crossed"] is False and d["limits"]["inside"] is True
+    assert "not crossed" in str(r) and "target_left" in str(r)
+    written = r.save("m.bvh", "r.json", "h.history.json", "replay.yaml", out_dir=tmp_path)
+    assert all(p.exists() for p in written)
+    with pytest.raises(ms.FileExists):
+        r.save("m.bvh", out_dir=tmp_path)
+    # the written replay scenario (no expressions, concrete steps) runs to the same motion
+    replay = ms.run_scenario(tmp_path / "replay.yaml", data_root=data_root, validate=False)
+    assert np.array_equal(replay.motion.local_rotations, r.motion.local_rotations)
+
+
+# --- EditSession history <-> scenario -----------------------------------------------------------------
+
+
+def test_session_history_saved_as_scenario_replays_identically(data_root, tmp_path):
+    ref = "right-arm/RHS_UM05.txt"
+    base = ms.to_humanoid(ms.load(data_root / ref, fps=60.0), model=ms.humanoid())
+    sources = MotionSources(data_root=data_root, load_options={"fps": 60.0})
+    s = EditSession(base, sources=sources)
+    s.apply("project_limits")
+    s.apply("rotate_joint", joint="chest", dof="flexion", angle=0.1, frames={"start": 40, "stop": 80})
+    s.apply("reach_layer", frame=70, effector="r_hand", target=[0.55, -0.1, 1.3], window=[55, 85])
+    s.apply("duplicate", start=60, stop=75, pingpong=True)
+    s.apply("join", other="right-arm/RJS_UM01.txt", blend_frames=8)
+    s.apply("mirror_limb", limb="r_arm", shift=10)
+    s.apply("resample", speed="slow")
+    path = tmp_path / "from_session.yaml"
+    scenario_from_session(s, ref, name="my edit", path=path)
+    result = ms.run_scenario(path, data_root=data_root, validate=False)
+    assert result.history == s.history
+    assert np.array_equal(result.motion.local_rotations, s.motion.local_rotations)
+    assert np.array_equal(result.motion.root_positions, s.motion.root_positions)
+
+
+# --- loading and errors ----------------------------------------------------------------------------
+
+
+def test_load_gives_typed_frozen_values(tmp_path):
+    sc = load_scenario(write(tmp_path, MINIMAL))
+    assert sc.name == "tiny" and sc.source == tmp_path / "s.yaml"
+    assert [s.op for s in sc.steps] == ["trim", "resample"] and sc.steps[1].params["speed"] == "fast"
+    assert isinstance(sc.props[0], ms.Sphere) and sc.humanoid.height == 1.75
+    with pytest.raises(TypeError):
+        sc.steps[0].params["stop"] = 3  # frozen
+    with pytest.raises(AttributeError):
+        sc.name = "other"  # type: ignore[misc]
+
+
+@pytest.mark.parametrize(
+    "text, line, field, words",
+    [
+        ("scenario: x\nmotion: a.txt\ncolour: red\n", 3, "colour", "unknown key"),
+        (
+            "scenario: x\nmotion: a.txt\nsteps:\n  - trim: {start: 0, stopp: 4}\n",
+            4,
+            "stopp",
+            "unknown parameter",
+        ),
+        ("scenario: x\nmotion: a.txt\nsteps:\n  - twirl: {}\n", 4, "steps[0]", "unknown operation"),
+        (
+            "scenario: x\nmotion: a.txt\nprops:\n  - {kind: sphere, id: t, center: [0, 0], radius: 1}\n",
+            4,
+            "props[0]",
+            "3 numbers",
+        ),
+        (
+            "scenario: x\nmotion: a.txt\nhumanoid: {variant: male, height: 7}\n",
+            3,
+            "humanoid.height",
+            "stature",
+        ),
+        ("scenario: x\nmotion: a.txt\nmotion: b.txt\n", 3, "motion", "twice"),
+        ("scenario: x\n", 1, None, "missing 'motion'"),
+        (
+            "scenario: x\nmotion: a.txt\nsteps:\n  - reach: {effector: r_hand, target: nowhere}\n",
+            4,
+            "target",
+            "no prop",
+        ),
+        ("scenario: x\nmotion: a.txt\nsteps:\n  - mirror_limb: {}\n", 4, "steps[0]", "missing parameter"),
+        ("scenario: x\nmotion: !!python/object/apply:os.system [ls]\n", 2, None, "not valid YAML"),
+        ("scenario: [x\n", 2, None, "not valid YAML"),
+    ],
+)
+def test_errors_name_file_line_and_field(tmp_path, text, line, field, words):
+    path = write(tmp_path, text)
+    with pytest.raises(FormatError) as info:
+        load_scenario(path)
+    e = info.value
+    assert e.path == path and e.line == line, str(e)
+    if field is not None:
+        assert field in (e.field or "") or field in str(e), str(e)
+    assert words in str(e)
+    assert str(e).startswith(f"{path}:{line}:")
+
+
+def test_run_errors_name_the_step(tmp_path, data_root):
+    path = write(tmp_path, MINIMAL.replace("stop: 40", "stop: 4000"))
+    with pytest.raises(ScenarioError) as info:
+        ms.run_scenario(path, data_root=data_root)
+    assert info.value.line == 6 and "steps[0].trim" in str(info.value) and "out of range" in str(info.value)
+    missing = write(tmp_path, MINIMAL.replace("RHS_UM05", "NOPE"), "m.yaml")
+    with pytest.raises(ms.MotionError, match="not found"):
+        ms.run_scenario(missing, data_root=data_root)
+
+
+def test_overrides_by_dotted_path(tmp_path, data_root):
+    path = write(tmp_path, MINIMAL)
+    sc = load_scenario(
+        path,
+        overrides={"props.target.center": [1.0, 0.0, 1.2], "steps.1.speed": "slow", "humanoid.height": 1.6},
+    )
+    assert sc.props[0].center == (1.0, 0.0, 1.2) and sc.steps[1].params["speed"] == "slow"
+    assert sc.humanoid.height == 1.6
+    assert sc.with_overrides({"props.0.radius": 0.2}).props[0].radius == 0.2
+    assert sc.with_overrides({"steps.0.op": "remove_frames"}).steps[0].op == "remove_frames"
+    assert load_scenario(path).steps[1].params["speed"] == "fast"  # the file is untouched
+    with pytest.raises(ScenarioError, match="steps.9"):
+        sc.with_overrides({"steps.9.speed": "fast"})
+    with pytest.raises(ScenarioError, match="motions.x does not exist"):
+        sc.with_overrides({"motions.x.fps": 0})
+    with pytest.raises(ScenarioError, match="must be a positive frame rate") as info:
+        sc.with_overrides({"motions.x": {"path": "a.txt", "fps": 0}})
+    assert info.value.field == "motions.x.fps"
+    with pytest.raises(FormatError, match="radius"):
+        sc.with_overrides({"props.target.radius": -1})
+    slow = ms.run_scenario(sc, data_root=data_root, validate=False)
+    fast = ms.run_scenario(path, data_root=data_root, validate=False, overrides={"steps.1.speed": "fast"})
+    assert slow.motion.num_frames == 79 and fast.motion.num_frames == 27
+
+
+def test_frame_expressions(data_root):
+    m = ms.to_humanoid(ms.load(data_root / "right-arm" / "RSL_UM04.txt", fps=60.0))
+    n = m.num_frames
+    assert frame_value("start", m) == 0 and frame_value("last", m) == n - 1 and frame_value("end", m) == n
+    assert frame_value("last - 3", m) == n - 4 and frame_value(7, m) == 7
+    peak = frame_value("peak", m)
+    assert frame_value("peak(r_hand)+2", m) == peak + 2
+    assert 0 < frame_value("hit", m) <= peak
+    with pytest.raises(ms.MotionValueError, match="not a frame"):
+        frame_value("middle", m)
+
+
+# --- CLI ----------------------------------------------------------------------------------------------
+
+
+def test_cli_run_writes_motion_and_report(tmp_path, data_root):
+    out, report = tmp_path / "hook.bvh", tmp_path / "hook.json"
+    code = main(
+        ["scenario", "run", str(EXAMPLES / "double_tap_hook.yaml"), "-o", str(out), "--report", str(report),
+         "--data-root", str(data_root)]
+    )  # fmt: skip
+    assert code == 0
+    assert ms.load(out).num_frames == json.loads(report.read_text())["motion"]["frames"]
+    assert json.loads(report.read_text())["ok"] is True
+
+
+def test_cli_run_failing_check_exits_1_and_bad_file_exits_2(tmp_path, data_root, capsys):
+    far = ["-s", "props.target.center=[3, 0, 1.3]"]
+    code = main(
+        ["scenario", "run", str(EXAMPLES / "double_tap_hook.yaml"), "-o", str(tmp_path / "x.bvh"),
+         "--data-root", str(data_root), *far]
+    )  # fmt: skip
+    assert code == 1
+    assert "FAILED" in capsys.readouterr().out
+    bad = write(tmp_path, "scenario: x\nmotion: a.txt\nsteps: 3\n")
+    assert main(["scenario", "run", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert f"{bad}:3:" in err and "steps" in err
+
+
+def test_cli_check(tmp_path, data_root, capsys):
+    assert (
+        main(["scenario", "check", str(EXAMPLES / "two_targets_bar.yaml"), "--data-root", str(data_root)])
+        == 0
+    )
+    assert "ok" in capsys.readouterr().out
+    assert main(["scenario", "check", str(EXAMPLES / "two_targets_bar.yaml")]) == 2  # motions not found
+    assert "not found" in capsys.readouterr().err
