@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import require_shared_data
 
 import motionsphere as ms
 from motionsphere.cli import main
@@ -16,8 +17,6 @@ from motionsphere.edit import EditSession, MotionSources
 from motionsphere.errors import FormatError
 from motionsphere.kinematics.limits import JointLimits
 from motionsphere.scenario import ScenarioError, frame_value, load_scenario, scenario_from_session
-
-from conftest import require_shared_data
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples" / "scenarios"
