@@ -17,7 +17,7 @@ import os
 import threading
 import time
 from collections.abc import Callable, Iterable, Iterator, Mapping
-from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -167,9 +167,14 @@ class _SerialExecutor:
 
 
 @contextmanager
-def _executor(kind: str, workers: int, scheduler: Any) -> Iterator[tuple[Any, Callable[[list], Iterable]]]:
-    """``(executor with .submit, as_completed)`` for ``serial``, ``process`` or ``dask``."""
-    if kind == "serial":
+def _executor(kind: Any, workers: int, scheduler: Any) -> Iterator[tuple[Any, Callable[[list], Iterable]]]:
+    """``(executor with .submit, as_completed)`` for ``serial``, ``process`` or ``dask``, or a
+    ``concurrent.futures.Executor`` the caller made (kept running: it may serve several sweeps)."""
+    if isinstance(kind, Executor):
+        from concurrent.futures import as_completed
+
+        yield kind, as_completed
+    elif kind == "serial":
         from concurrent.futures import as_completed
 
         yield _SerialExecutor(), as_completed
@@ -407,7 +412,7 @@ def generate_variations(
     out_dir: str | Path = "variations",
     *,
     format: str = "bvh",
-    executor: str | None = None,
+    executor: str | Executor | None = None,
     scheduler: Any = None,
     workers: int = 2,
     seed: int | None = None,
@@ -433,8 +438,9 @@ def generate_variations(
         holding another sweep or scenario is refused.
     format : str
         Format name or file ending of the motion files (``bvh``, ``openia``, ``csv``, ``glb``...).
-    executor : {"process", "serial", "dask"}, optional
-        Default ``"dask"`` when ``scheduler`` is given, else ``"process"``.
+    executor : {"process", "serial", "dask"} or concurrent.futures.Executor, optional
+        Default ``"dask"`` when ``scheduler`` is given, else ``"process"``; a running executor
+        (a ``ProcessPoolExecutor`` kept for several sweeps) is used and left running.
     scheduler : str, LocalCluster or Client, optional
         A Dask scheduler address (``tcp://host:8786``), a cluster or a client.
     workers : int
@@ -487,7 +493,7 @@ def generate_variations(
 
     journal = out / JOURNAL
     records = _read_journal(journal)
-    report = VariationsReport(out, len(plan), executor=kind)
+    report = VariationsReport(out, len(plan), executor=kind if isinstance(kind, str) else type(kind).__name__)
     todo: list[Variation] = []
     for v in plan:
         rec = records.get(v.index)
