@@ -167,6 +167,10 @@ def test_files_that_are_not_libraries(tmp_path):
     assert text.read_text().startswith("hello")  # never changed
 
 
+def test_public_names():
+    assert ms.Library is Library and "Library" in dir(ms)
+
+
 def test_new_library_file_settings(tmp_path):
     path = tmp_path / "deep" / "folder" / "lib.sqlite"
     Library(path).close()

@@ -59,6 +59,10 @@ TINY_SWEEP = {"seed": 5, "parameters": {"x": {"uniform": [0.0, 1.0]}, "size": {"
 # --- sweep files ---------------------------------------------------------------------------------------
 
 
+def test_public_name():
+    assert ms.generate_variations is generate_variations
+
+
 def test_sweep_file_is_read_and_validated():
     sweep = load_sweep(SWEEP)
     assert sweep.seed == 2024 and sweep.mode == "random" and sweep.scenario == SCENARIO
