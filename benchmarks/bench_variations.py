@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import cProfile
 import io
+import json
 import logging
 import multiprocessing
 import pstats
@@ -52,7 +53,8 @@ def sweep_file(folder: Path) -> Path:
     return path
 
 
-def timed(sweep: Path, n: int, out: Path, **kw) -> tuple[float, object]:
+def timed(sweep: Path, n: int, out: Path, **kw) -> tuple[float, float]:
+    """(variations per second, mean compute time of one variation inside its worker [s])."""
     from motionsphere.scenario.variations import generate_variations
 
     t0 = time.perf_counter()
@@ -60,7 +62,9 @@ def timed(sweep: Path, n: int, out: Path, **kw) -> tuple[float, object]:
     seconds = time.perf_counter() - t0
     if report.failed or len(report.computed) != n:
         raise SystemExit(f"benchmark run failed: {report}")
-    return n / seconds, report
+    lines = (out / "journal.jsonl").read_text().splitlines()
+    compute = sum(json.loads(line)["seconds"] for line in lines) / len(lines)
+    return n / seconds, compute
 
 
 def profile(sweep: Path, folder: Path, n: int = 20) -> str:
@@ -90,6 +94,9 @@ def main(argv: list[str] | None = None) -> int:
     from motionsphere import load_scenario, run_scenario
 
     rates: dict[str, float] = {}
+    compute: dict[str, float] = {}
+    workers = {"serial (this process)": 1, "local pool, 2 processes": 2, "dask LocalCluster, 1 worker": 1,
+               "dask LocalCluster, 2 workers": 2}  # fmt: skip
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         sweep = sweep_file(folder)
@@ -98,12 +105,14 @@ def main(argv: list[str] | None = None) -> int:
               f"{multiprocessing.cpu_count()} cores")  # fmt: skip
 
         timed(sweep, 4, folder / "warm-serial", executor="serial")
-        rates["serial (this process)"], _ = timed(sweep, args.n, folder / "serial", executor="serial")
+        name = "serial (this process)"
+        rates[name], compute[name] = timed(sweep, args.n, folder / "serial", executor="serial")
 
         ctx = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=2, mp_context=ctx) as pool:
             timed(sweep, 8, folder / "warm-pool", executor=pool, batch_size=1)
-            rates["local pool, 2 processes"], _ = timed(sweep, args.n, folder / "pool", executor=pool)
+            name = "local pool, 2 processes"
+            rates[name], compute[name] = timed(sweep, args.n, folder / "pool", executor=pool)
         t0 = time.perf_counter()
         rate_cold, _ = timed(sweep, args.n, folder / "pool-cold", workers=2)
         cold = f"(with the pool's start-up: {rate_cold:.1f}/s, {time.perf_counter() - t0:.1f} s)"
@@ -112,14 +121,17 @@ def main(argv: list[str] | None = None) -> int:
             with LocalCluster(n_workers=k, threads_per_worker=1, processes=True, dashboard_address=None,
                               silence_logs=logging.ERROR) as cluster:  # fmt: skip
                 timed(sweep, 4 * k, folder / f"warm-dask{k}", scheduler=cluster, batch_size=1)
-                rates[f"dask LocalCluster, {k} worker{'s' if k > 1 else ''}"], _ = timed(
-                    sweep, args.n, folder / f"dask{k}", scheduler=cluster
-                )
+                name = f"dask LocalCluster, {k} worker{'s' if k > 1 else ''}"
+                rates[name], compute[name] = timed(sweep, args.n, folder / f"dask{k}", scheduler=cluster)
 
         base = rates["serial (this process)"]
-        print(f"\n{'executor':<32}{'variations/s':>14}{'x serial':>10}")
+        print(f"\n{'executor':<32}{'variations/s':>14}{'x serial':>10}{'compute ms':>12}{'busy':>7}")
         for name, rate in rates.items():
-            print(f"{name:<32}{rate:>14.1f}{rate / base:>10.2f}")
+            busy = rate * compute[name] / workers[name]  # share of the wall time the workers computed
+            ms_each = 1000 * compute[name]
+            print(f"{name:<32}{rate:>14.1f}{rate / base:>10.2f}{ms_each:>12.1f}{100 * busy:>6.0f}%")
+        print("(compute ms: one variation's run inside its worker; busy: how much of the run the "
+              "workers spent computing)")
         print(cold)
         scaling = rates["dask LocalCluster, 2 workers"] / (2 * rates["dask LocalCluster, 1 worker"])
         best = max(rates.values())

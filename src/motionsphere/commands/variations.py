@@ -53,7 +53,7 @@ def variations(
         lib = default_library_path()
     columns = (TextColumn("variations"), BarColumn(), MofNCompleteColumn(), TextColumn("eta"),
                TimeRemainingColumn())  # fmt: skip
-    with Progress(*columns, disable=as_json) as bar:
+    with Progress(*columns, disable=as_json, transient=True) as bar:
         task = bar.add_task("", total=None)
         report = generate_variations(
             scenario, sweep, n, out, format=format, executor="serial" if serial else None,

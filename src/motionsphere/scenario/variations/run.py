@@ -91,6 +91,8 @@ def _base_scenario(ref: Any) -> Any:
     key = ref if isinstance(ref, str) else json.dumps(ref, sort_keys=True, default=str)
     with _CACHE_LOCK:
         if key not in _BASES:
+            if len(_BASES) > 8:
+                _BASES.clear()
             if isinstance(ref, str):
                 _BASES[key] = load_scenario(ref)
             else:
@@ -396,13 +398,13 @@ def _resolve_inputs(scenario: Any, sweep: Any) -> tuple[Any, Any, Sweep]:
         sweep = parse_sweep(dict(sweep))
     if not isinstance(sweep, Sweep):
         raise MotionValueError(f"sweep must be a path, a mapping or a Sweep, got {type(sweep).__name__}")
-    if isinstance(scenario, Scenario):
-        ref = (scenario.to_dict(), None if scenario.source is None else str(scenario.source))
-        return scenario, ref, sweep
     if isinstance(scenario, str | Path):
-        path = Path(scenario).resolve()
-        return load_scenario(path), str(path), sweep
-    raise MotionValueError(f"scenario must be a path or a Scenario, got {type(scenario).__name__}")
+        scenario = load_scenario(Path(scenario).resolve())
+    if not isinstance(scenario, Scenario):
+        raise MotionValueError(f"scenario must be a path or a Scenario, got {type(scenario).__name__}")
+    # workers get the validated data, not the file: a cluster's workers need not see the scenario
+    ref = (scenario.to_dict(), None if scenario.source is None else str(scenario.source))
+    return scenario, ref, sweep
 
 
 def generate_variations(
