@@ -16,7 +16,7 @@ import json
 import os
 import threading
 import time
-from collections.abc import Callable, Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -168,26 +168,32 @@ class _SerialExecutor:
         pass
 
 
+def _first_done(futures: set) -> set:
+    """Wait until at least one of ``futures`` (concurrent.futures) has finished; the finished ones."""
+    from concurrent.futures import FIRST_COMPLETED, wait
+
+    return wait(futures, return_when=FIRST_COMPLETED).done
+
+
 @contextmanager
-def _executor(kind: Any, workers: int, scheduler: Any) -> Iterator[tuple[Any, Callable[[list], Iterable]]]:
-    """``(executor with .submit, as_completed)`` for ``serial``, ``process`` or ``dask``, or a
-    ``concurrent.futures.Executor`` the caller made (kept running: it may serve several sweeps)."""
+def _executor(kind: Any, workers: int, scheduler: Any) -> Iterator[tuple[Any, Callable[[set], set], int]]:
+    """``(executor with .submit, first_done, slots)`` for ``serial``, ``process`` or ``dask``, or a
+    ``concurrent.futures.Executor`` the caller made (kept running: it may serve several sweeps).
+
+    ``slots`` is how many workers compute at once (the driver keeps a few batches per slot in
+    flight, so memory stays bounded however many variations are asked for).
+    """
     if isinstance(kind, Executor):
-        from concurrent.futures import as_completed
-
-        yield kind, as_completed
+        yield kind, _first_done, getattr(kind, "_max_workers", workers)
     elif kind == "serial":
-        from concurrent.futures import as_completed
-
-        yield _SerialExecutor(), as_completed
+        yield _SerialExecutor(), _first_done, 1
     elif kind == "process":
         import multiprocessing
-        from concurrent.futures import as_completed
 
         # spawn: workers inherit no threads, locks or open database handles of the driver
         pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
         try:
-            yield pool, as_completed
+            yield pool, _first_done, workers
         finally:
             pool.shutdown(wait=True, cancel_futures=True)
     elif kind == "dask":
@@ -197,8 +203,16 @@ def _executor(kind: Any, workers: int, scheduler: Any) -> Iterator[tuple[Any, Ca
             raise MotionValueError(
                 "--scheduler needs dask.distributed: pip install 'motionsphere[distributed]'"
             ) from None
+
+        def waiter(client: Any) -> Callable[[set], set]:
+            def first_done(futures: set) -> set:  # on this client's loop, not a default client
+                first = next(as_completed(list(futures), loop=client.loop))
+                return {first} | {f for f in futures if f.done()}
+
+            return first_done
+
         if isinstance(scheduler, Client):
-            yield _DaskSubmitter(scheduler), lambda fs: as_completed(fs, loop=scheduler.loop)
+            yield _DaskSubmitter(scheduler), waiter(scheduler), max(1, sum(scheduler.nthreads().values()))
         else:
             address = getattr(scheduler, "scheduler_address", scheduler)  # a LocalCluster, or an address
             try:
@@ -206,7 +220,7 @@ def _executor(kind: Any, workers: int, scheduler: Any) -> Iterator[tuple[Any, Ca
             except OSError as e:
                 raise MotionValueError(f"cannot reach the Dask scheduler at {address}: {e}") from None
             try:
-                yield _DaskSubmitter(client), lambda fs: as_completed(fs, loop=client.loop)
+                yield _DaskSubmitter(client), waiter(client), max(1, sum(client.nthreads().values()))
             finally:
                 client.close()
     else:
@@ -508,24 +522,29 @@ def generate_variations(
         progress(done, len(plan))
 
     if todo:
-        size = batch_size or max(1, min(32, len(todo) // (4 * (workers if kind != "dask" else 4)) or 1))
         by_index = {v.index: v for v in todo}
         job = _Job(ref, ending, runner, options)
-        with _executor(kind, workers, scheduler) as (pool, as_completed), open(journal, "ab") as jf:
-            futures = [
-                pool.submit(_run_batch, job, [(v.index, dict(v.overrides)) for v in todo[i : i + size]])
-                for i in range(0, len(todo), size)
-            ]
-            for future in as_completed(futures):
-                for res in future.result():
-                    v = by_index[res["variation"]]
-                    records[v.index] = _store(out, jf, v, res, ending)
-                    report.computed.append(v.index)
-                    if res["error"] is not None:
-                        report.failed[v.index] = res["error"]
-                    done += 1
-                    if progress is not None:
-                        progress(done, len(plan))
+        with _executor(kind, workers, scheduler) as (pool, first_done, slots), open(journal, "ab") as jf:
+            size = batch_size or max(1, min(32, len(todo) // (4 * slots)))
+            batches = ([(v.index, dict(v.overrides)) for v in todo[i : i + size]]
+                       for i in range(0, len(todo), size))  # fmt: skip
+            in_flight: set = set()
+            while True:
+                while len(in_flight) < 2 * slots and (batch := next(batches, None)) is not None:
+                    in_flight.add(pool.submit(_run_batch, job, batch))
+                if not in_flight:
+                    break
+                for future in first_done(in_flight):
+                    in_flight.discard(future)
+                    for res in future.result():
+                        v = by_index[res["variation"]]
+                        records[v.index] = _store(out, jf, v, res, ending)
+                        report.computed.append(v.index)
+                        if res["error"] is not None:
+                            report.failed[v.index] = res["error"]
+                        done += 1
+                        if progress is not None:
+                            progress(done, len(plan))
     report.index_files = _write_index(out, [records[v.index] for v in plan])
     report.computed.sort()
     report.seconds = time.perf_counter() - t_start
