@@ -9,6 +9,12 @@ when it ends, so one gesture is one undo step.
 Editor settings that are not part of the motion (the frame, the selection, the edit scope, the
 keyframes, the props) are kept here and written, with the session, to the tab's autosave files:
 ``<dir>/<tab>.session.json`` (+ ``.npz``) from the session and ``<dir>/<tab>.editor.json``.
+
+Whole-motion operations (trim, join, duplicate, mirror a limb, speed, blend) are session steps
+too; ``join`` and ``blend`` name their second motion ``library:<id>``, found in the app's motion
+library (:class:`EditorLibrary`). The edited motion goes back to the library with its provenance
+(:meth:`EditorState.save_to_library`) or out as a replayable scenario
+(:meth:`EditorState.save_scenario`).
 """
 
 from __future__ import annotations
@@ -29,8 +35,10 @@ from ..constraints.props import Bar, Box, Prop, Sphere
 from ..edit.fk import humanoid_of, joint_dofs
 from ..edit.keyframes import INTERMEDIATE
 from ..edit.layers import FALLOFFS
-from ..edit.session import OPERATIONS, EditSession
-from ..errors import FormatError, MotionError, MotionValueError
+from ..edit.ops import LIMBS
+from ..edit.ops import SPEEDS as RESAMPLE_SPEEDS
+from ..edit.session import OPERATIONS, EditSession, MotionSources
+from ..errors import FileExists, FormatError, MotionError, MotionValueError
 from ..humanoid import SEGMENTS, VARIANTS, humanoid
 from ..io import format_for, formats, load, save
 from ..io.registry import atomic_write
@@ -38,10 +46,14 @@ from ..motion import Motion
 from ..rotations import euler_from_quat, quat_conjugate, quat_multiply
 
 __all__ = [
+    "BLEND_MASKS",
     "EFFECTORS",
+    "LIMBS",
     "MAX_UPLOAD_BYTES",
+    "RESAMPLE_SPEEDS",
     "SCOPES",
     "SPEEDS",
+    "EditorLibrary",
     "EditorState",
     "ReachResult",
     "writable_extensions",
@@ -60,7 +72,93 @@ EFFECTORS: tuple[str, ...] = ("r_hand", "l_hand", "r_foot", "l_foot")
 SPEEDS: tuple[str, ...] = (*INTERMEDIATE, "keep")
 #: Largest file the browser may upload [bytes].
 MAX_UPLOAD_BYTES = 50 * 1024 * 1024
+#: Segment masks of a blend as the GUI names them -> :data:`motionsphere.edit.ops.GROUPS` (None: all).
+BLEND_MASKS: Mapping[str, str | None] = {
+    "whole body": None,
+    "arms": "arms",
+    "legs": "legs",
+    "upper body": "upper_body",
+    "lower body": "lower_body",
+    **{k: k for k in LIMBS},
+}
 _SETTINGS_FORMAT = "motionsphere-editor"
+_LIBRARY = "library:"
+
+
+class EditorLibrary:
+    """The editor's motion library: a :class:`motionsphere.Library` file opened lazily, one
+    connection per thread (an SQLite connection may not cross threads; viser calls back from many).
+
+    Reading a library file that does not exist yet gives no motions (it is made on the first save).
+
+    Parameters
+    ----------
+    path : path or Library, optional
+        The library file (a :class:`~motionsphere.Library` gives its file); default
+        :func:`motionsphere.library.default_library_path`.
+    """
+
+    def __init__(self, path: Any = None) -> None:
+        from ..library import Library, default_library_path
+
+        if isinstance(path, Library):
+            path = path.path
+        self.path = Path(path).expanduser() if path is not None else default_library_path()
+        self._local = threading.local()
+
+    def open(self, *, create: bool = False) -> Any:
+        """This thread's :class:`~motionsphere.Library`, or ``None`` when the file does not exist
+        and ``create`` is false."""
+        from ..library import Library
+
+        lib = getattr(self._local, "library", None)
+        if lib is None:
+            if not create and not self.path.exists():
+                return None
+            lib = self._local.library = Library(self.path)
+        return lib
+
+    def ids(self) -> list[str]:
+        """Every motion id, sorted (none when there is no library file yet)."""
+        lib = self.open()
+        return [] if lib is None else lib.ids()
+
+    def get(self, id: str) -> Motion:
+        """The stored motion ``id`` (:meth:`motionsphere.Library.get`); errors name the library."""
+        lib = self.open()
+        if lib is None:
+            from ..library import UnknownMotion
+
+            raise UnknownMotion(f"{self.path}: no motion with id {id!r} (the library is empty)")
+        return lib.get(id)
+
+    def close(self) -> None:
+        """Close this thread's connection (others close with their threads)."""
+        lib = getattr(self._local, "library", None)
+        if lib is not None:
+            lib.close()
+            self._local.library = None
+
+    def __repr__(self) -> str:
+        return f"EditorLibrary({str(self.path)!r})"
+
+
+def parse_tag_text(text: str) -> dict[str, str]:
+    """``"action=hook, speed=fast"`` -> ``{"action": "hook", "speed": "fast"}`` (empty text: none).
+
+    Raises
+    ------
+    MotionValueError
+        For an item that is not ``key=value`` or a key that is not a lower-case name.
+    """
+    from ..library.tags import parse_tags
+
+    items = []
+    for item in str(text).replace(";", ",").split(","):
+        key, sep, value = item.partition("=")
+        if item.strip():
+            items.append(f"{key.strip()}={value.strip()}" if sep else item.strip())
+    return parse_tags(items, where="tag")
 
 
 def writable_extensions() -> tuple[str, ...]:
@@ -119,6 +217,18 @@ def _plain(params: Mapping[str, Any]) -> dict[str, Any]:
     return json.loads(json.dumps(dict(params), default=default))
 
 
+def _same_motion(a: Motion, b: Motion, atol: float = 1e-9) -> bool:
+    """Same skeleton, frame rate and frames (local rotations, root positions) within ``atol``."""
+    return (
+        a.skeleton.names == b.skeleton.names
+        and a.num_frames == b.num_frames
+        and a.fps == b.fps
+        and np.allclose(a.skeleton.offsets, b.skeleton.offsets, atol=atol, rtol=0)
+        and np.allclose(a.local_rotations, b.local_rotations, atol=atol, rtol=0)
+        and np.allclose(a.root_positions, b.root_positions, atol=atol, rtol=0)
+    )
+
+
 class EditorState:
     """One tab's editing state over an :class:`EditSession`.
 
@@ -132,6 +242,8 @@ class EditorState:
         Folder of the tab's autosave files; ``None``: no autosave.
     tab : str
         The tab's id (the autosave files' stem).
+    library : EditorLibrary, optional
+        Where ``library:<id>`` references (join, blend) are found and edits are saved to.
     """
 
     def __init__(
@@ -142,8 +254,10 @@ class EditorState:
         autosave_dir: str | Path | None = None,
         tab: str = "tab",
         session: EditSession | None = None,
+        library: EditorLibrary | None = None,
     ) -> None:
         self.lock = threading.RLock()
+        self._library = library
         self.tab = tab
         self.autosave_dir = None if autosave_dir is None else Path(autosave_dir)
         self.frame = 0
@@ -168,6 +282,7 @@ class EditorState:
         self._validation: tuple[int, Any] | None = None
         if session is not None:
             self.session = session
+            session.sources = self._sources()
             self.model = humanoid_of(session.motion)
         else:
             self._start(on_humanoid(motion), source)
@@ -201,7 +316,7 @@ class EditorState:
             side.parent.mkdir(parents=True, exist_ok=True)
             for p in (side, side.with_suffix(".npz")):
                 p.unlink(missing_ok=True)
-        self.session = EditSession(motion, source=source, autosave=side)
+        self.session = EditSession(motion, source=source, autosave=side, sources=self._sources())
         self.model = humanoid_of(motion)
         self._pending = None
         self._rekeys = {}
@@ -211,12 +326,39 @@ class EditorState:
         self.last_reach = None
         self.save_settings()
 
+    @property
+    def library(self) -> EditorLibrary | None:
+        """The motion library of ``library:<id>`` references (setting it re-points the session)."""
+        return self._library
+
+    @library.setter
+    def library(self, library: EditorLibrary | None) -> None:
+        with self.lock:
+            self._library = library
+            self.session.sources = self._sources()
+            self.save_settings()
+
+    def _sources(self) -> MotionSources:
+        return MotionSources(library=self._library)
+
+    def _need_library(self) -> EditorLibrary:
+        if self._library is None:
+            raise MotionValueError("this editor has no motion library (start it with --library PATH)")
+        return self._library
+
     def load_motion(self, motion: Motion, source: str | Path | None = None) -> None:
         """Edit another motion (mapped onto the humanoid); a new session, new undo history."""
         with self.lock:
             self._start(on_humanoid(motion), source)
             self.frame = 0
             self.message = f"loaded {Path(source).name if source else 'motion'} ({motion.num_frames} frames)"
+
+    def load_library(self, id: str) -> None:
+        """Edit the library's motion ``id`` (a new session; its source is ``library:<id>``)."""
+        id = str(id).removeprefix(_LIBRARY).strip()
+        motion = self._need_library().get(id)
+        self.load_motion(motion, _LIBRARY + id)
+        self.message = f"loaded library:{id} ({motion.num_frames} frames)"
 
     def load_upload(self, name: str, content: bytes) -> None:
         """Read an uploaded file with the normal readers (size-limited); errors name the file.
@@ -637,6 +779,225 @@ class EditorState:
             self.frame = int(min(max(int(frame), 0), self.num_frames - 1))
             return self.frame
 
+    # --- whole-motion operations (the Ops tab) --------------------------------------------------------
+
+    def _op(self, op: str, message: str, **params: Any) -> Motion:
+        """Record ``op`` as one step and say what it did (errors change nothing: they come first)."""
+        with self.lock:
+            before = self.session.motion.num_frames
+            motion = self.apply(op, **params)
+            self.message = f"{message}: {before} → {motion.num_frames} frames"
+            self.save_settings()
+            return motion
+
+    def trim(self, start: int, stop: int) -> Motion:
+        """Keep frames ``[start, stop)`` (0-based, ``stop`` excluded)."""
+        return self._op("trim", f"trimmed to [{int(start)}, {int(stop)})", start=int(start), stop=int(stop))
+
+    def duplicate(self, start: int, stop: int, times: int = 1, pingpong: bool = False) -> Motion:
+        """Play the chunk ``[start, stop)`` ``times`` more times right after itself (``pingpong``:
+        back and forth)."""
+        how = " back and forth" if pingpong else ""
+        return self._op(
+            "duplicate",
+            f"repeated [{int(start)}, {int(stop)}) {int(times)}×{how}",
+            start=int(start),
+            stop=int(stop),
+            times=int(times),
+            pingpong=bool(pingpong),
+        )
+
+    def mirror_limb(self, limb: str) -> Motion:
+        """Copy ``limb``'s motion (``r_arm``, ``l_arm``, ``r_leg``, ``l_leg``) mirrored onto the other."""
+        if limb not in LIMBS:
+            raise MotionValueError(f"unknown limb {limb!r}; valid: {', '.join(LIMBS)}")
+        return self._op("mirror_limb", f"mirrored {limb} onto the other side", limb=limb)
+
+    def change_speed(self, speed: str | float) -> Motion:
+        """Play faster or slower: ``fast``/``medium``/``slow`` (:data:`RESAMPLE_SPEEDS`) or a factor
+        (2 = twice as fast, half the frames); a ``resample`` step at the same frame rate."""
+        if isinstance(speed, str) and speed not in RESAMPLE_SPEEDS:
+            try:
+                speed = float(speed)
+            except ValueError:
+                raise MotionValueError(
+                    f"speed must be {', '.join(RESAMPLE_SPEEDS)} or a positive factor, got {speed!r}"
+                ) from None
+        if not isinstance(speed, str):
+            speed = float(speed)
+            if not (np.isfinite(speed) and speed > 0):
+                raise MotionValueError(f"speed must be a positive factor, got {speed!r}")
+        return self._op("resample", f"speed {speed}", speed=speed)
+
+    def join_library(self, id: str, blend_frames: int = 0) -> Motion:
+        """Append the library's motion ``id``, placed where this one ends, blended over
+        ``blend_frames`` frames at the seam."""
+        ref = self._library_ref(id)
+        return self._op(
+            "join",
+            f"joined {ref} ({int(blend_frames)} blend frames)",
+            other=ref,
+            blend_frames=int(blend_frames),
+        )
+
+    def blend_library(self, id: str, weight: float, mask: str = "whole body") -> Motion:
+        """Blend with the library's motion ``id`` (resampled to this length): ``weight`` in [0, 1]
+        of it on the segments of ``mask`` (:data:`BLEND_MASKS`), the rest unchanged."""
+        if mask not in BLEND_MASKS:
+            raise MotionValueError(f"unknown blend mask {mask!r}; valid: {', '.join(BLEND_MASKS)}")
+        w = float(weight)
+        if not 0.0 <= w <= 1.0:
+            raise MotionValueError(f"blend weight must be in [0, 1], got {weight!r}")
+        ref = self._library_ref(id)
+        group = BLEND_MASKS[mask]
+        params: dict[str, Any] = {"other": ref, "match_length": True}
+        if group is None:
+            params["weight"] = w
+        else:
+            params["weight"], params["joints"] = 0.0, {group: w}
+        return self._op("blend", f"blended {w:g} of {ref} on the {mask}", **params)
+
+    def _library_ref(self, id: str) -> str:
+        id = str(id).removeprefix(_LIBRARY).strip()
+        if not id or id == "(none)":
+            raise MotionValueError("choose a library motion first (the library list is empty?)")
+        self._need_library().get(id)  # an unknown id fails here, naming the library and close ids
+        return _LIBRARY + id
+
+    # --- the library and scenarios -------------------------------------------------------------------
+
+    def base_library_id(self) -> str | None:
+        """The library id of the session's base motion when it is that entry exactly, else None."""
+        from ..library.codec import content_hash
+
+        lib = None if self._library is None else self._library.open()
+        base = self.session.base
+        src = str(self.session.source or "")
+        lid = src[len(_LIBRARY) :] if src.startswith(_LIBRARY) else base.metadata.get("library_id")
+        if lib is None or not isinstance(lid, str) or lid not in lib:
+            return None
+        return lid if lib.entry(lid).content_hash == content_hash(base) else None
+
+    def save_to_library(self, id: str, tags: str | Mapping[str, str] = "", note: str | None = None) -> str:
+        """Store the current motion in the library as ``id`` with its provenance; returns the id.
+
+        Parents: the base motion's library id when it came from the library unchanged, otherwise
+        the base motion first stored as an imported ``<id>-base`` (or the entry that already holds
+        it), then every library motion the steps join or blend. Steps: the session history;
+        tool: ``"editor"``. With no steps the motion is stored as an imported entry.
+
+        Raises
+        ------
+        LibraryError
+            ``id`` is taken, or the motion is stored already (the message names that entry).
+        MotionValueError
+            A bad id or tag text.
+        """
+        from ..library import LibraryError
+        from ..library.codec import content_hash
+
+        tag_map = parse_tag_text(tags) if isinstance(tags, str) else dict(tags)
+        lib = self._need_library().open(create=True)
+        with self.lock:
+            self.commit()
+            id = str(id).strip()
+            motion, steps = self.session.motion, self.session.history
+            if id in lib:
+                raise LibraryError(f"{lib.path}: id {id!r} is taken; choose another id")
+            digest = content_hash(motion)
+            same = [e.id for e in lib.find() if e.content_hash == digest]
+            if same:
+                raise LibraryError(f"this motion is already in the library as {same[0]!r}; nothing saved")
+            if not steps:
+                lib.add_motion(motion, id, tags=tag_map, note=note)
+                self.message = f"saved library:{id} (no edits: stored as imported)"
+                return id
+            parent = self.base_library_id()
+            if parent is None:
+                what = str(self.session.source or self.session.base.metadata.get("source") or "editor")
+                parent = lib.add_motion(
+                    self.session.base, f"{id}-base", note=f"base of {id!r} ({what})", on_duplicate="skip"
+                )
+            used = [
+                r["params"]["other"] for r in steps if str(r["params"].get("other", "")).startswith(_LIBRARY)
+            ]
+            used += [
+                r["params"]["chunk"] for r in steps if str(r["params"].get("chunk", "")).startswith(_LIBRARY)
+            ]
+            parents = list(dict.fromkeys([parent, *(u[len(_LIBRARY) :] for u in used)]))
+            lib.add_motion(motion, id, tags=tag_map, parents=parents, steps=steps, tool="editor", note=note)
+            self.message = f"saved library:{id} ({len(steps)} steps from {parent})"
+            return id
+
+    def save_scenario(self, path: str | Path, *, overwrite: bool = False, name: str | None = None) -> Path:
+        """Write the session as a scenario file (YAML, atomic): the base motion, the steps, the
+        props and the body; :func:`motionsphere.run_scenario` (with this library) replays it to
+        the current motion.
+
+        The base motion is referenced as ``library:<id>`` or by its source file's absolute path
+        when either gives it exactly; otherwise it is written beside the scenario as
+        ``<stem>.base.csv`` (the lossless text format) and referenced relatively.
+
+        Raises
+        ------
+        FileExists
+            The scenario (or its base file) exists and ``overwrite`` is false.
+        """
+        from ..scenario.session import scenario_from_session
+
+        path = Path(path)
+        with self.lock:
+            self.commit()
+            base_file = path.with_name(path.name.split(".")[0] + ".base.csv")
+            if not overwrite and path.exists():
+                raise FileExists(f"{path} exists; tick Overwrite to replace it")
+            ref = self._base_reference()
+            if ref is None:
+                if not overwrite and base_file.exists():
+                    raise FileExists(f"{base_file} (the base motion) exists; tick Overwrite to replace it")
+                save(self.session.base, base_file, overwrite=overwrite)
+                ref = base_file.name
+            hm = {"variant": self.model.variant, "height": self.model.height}
+            motions = (
+                {} if ref.startswith(_LIBRARY) else {"base": {"path": ref, "fps": self.session.base.fps}}
+            )
+            scenario_from_session(
+                self.session,
+                "base" if motions else ref,
+                name=name or path.name.split(".")[0],
+                humanoid=hm,
+                motions=motions,
+                props=self.props,
+                path=path,
+                overwrite=overwrite,
+            )
+            self.message = f"saved scenario {path.name} ({len(self.session.history)} steps)"
+            return path
+
+    def _base_reference(self) -> str | None:
+        """``library:<id>`` or the source's absolute path if the runner would load the base from
+        it exactly (within 1e-9), else None."""
+        from ..humanoid import humanoid as make_humanoid
+
+        base = self.session.base
+        probe = make_humanoid(self.model.variant, self.model.height).rest_motion(1)
+        refs = []
+        lid = self.base_library_id()
+        if lid is not None:
+            refs.append(_LIBRARY + lid)
+        src = self.session.source
+        if src is not None and not str(src).startswith(_LIBRARY) and Path(src).is_file():
+            refs.append(str(Path(src).resolve()))
+        for ref in refs:
+            opts = {} if ref.startswith(_LIBRARY) else {"fps": base.fps}
+            try:
+                m = MotionSources(library=self._library, load_options=opts).resolve(ref, probe)
+            except MotionError:
+                continue
+            if _same_motion(m, base):
+                return ref
+        return None
+
     # --- export -----------------------------------------------------------------------------------------
 
     def export(self, path: str | Path, *, overwrite: bool = False) -> Path:
@@ -688,6 +1049,7 @@ class EditorState:
             "rekeys": {str(k): [a, b] for k, (a, b) in self._rekeys.items()},
             "loop": self.loop,
             "speed": self.speed,
+            "library": None if self._library is None else str(self._library.path),
         }
 
     def apply_settings(self, data: Mapping[str, Any]) -> None:
@@ -723,27 +1085,36 @@ class EditorState:
         atomic_write(path, json.dumps(self.settings(), indent=1) + "\n", overwrite=True)
 
     @classmethod
-    def recover(cls, autosave_dir: str | Path, tab: str) -> EditorState | None:
-        """The tab's state from its autosave files, or ``None`` if there are none (or unreadable)."""
+    def recover(
+        cls, autosave_dir: str | Path, tab: str, *, library: EditorLibrary | None = None
+    ) -> EditorState | None:
+        """The tab's state from its autosave files, or ``None`` if there are none (or unreadable).
+
+        ``library`` (default: the one the tab last used, from its settings file) resolves the
+        ``library:<id>`` references of the history while it is replayed.
+        """
         d = Path(autosave_dir)
         side = d / f"{tab}.session.json"
         if not side.exists():
             return None
         try:
+            settings = json.loads((d / f"{tab}.editor.json").read_text("utf-8"))
+        except (OSError, ValueError):
+            settings = {}
+        if not isinstance(settings, dict):
+            settings = {}
+        if library is None and isinstance(settings.get("library"), str):
+            library = EditorLibrary(settings["library"])
+        try:
             import warnings
 
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                session = EditSession.recover(side)
+                session = EditSession.recover(side, sources=MotionSources(library=library))
         except MotionError:
             return None
-        state = cls(session.motion, autosave_dir=d, tab=tab, session=session)
-        try:
-            settings = json.loads((d / f"{tab}.editor.json").read_text("utf-8"))
-        except (OSError, ValueError):
-            settings = {}
-        if isinstance(settings, dict):
-            state.apply_settings(settings)
+        state = cls(session.motion, autosave_dir=d, tab=tab, session=session, library=library)
+        state.apply_settings(settings)
         state.message = "restored the autosaved session"
         return state
 
