@@ -20,10 +20,11 @@ import numpy as np
 
 from ..errors import MotionError, MotionValueError
 from ..motion import Motion
+from . import ops_panel
 from .body import BodyView
 from .panels import MAX_VIOLATION_BUTTONS, PLAYBACK_SPEEDS, Panels
 from .props_view import PropsView
-from .state import EFFECTORS, MAX_UPLOAD_BYTES, EditorState
+from .state import EFFECTORS, MAX_UPLOAD_BYTES, EditorLibrary, EditorState
 from .store import TabStore, default_autosave_dir
 
 __all__ = ["ClientUI", "EditorApp", "serve"]
@@ -204,6 +205,7 @@ class ClientUI:
         self._on(
             p.height, lambda e: self._reloaded(lambda: s.set_body(p.variant.value, float(e.target.value)))
         )
+        ops_panel.wire(self, p.ops, p.save)
         self._violation_frames: list[int] = []
         self._install_upload_limit()
 
@@ -657,7 +659,10 @@ class EditorApp:
         Autosave folder (default :func:`~motionsphere.editor.store.default_autosave_dir`);
         ``False``: no autosave.
     export_dir : path, optional
-        Where "Save on server" writes (default the current folder).
+        Where "Save on server" and "Save as scenario" write (default the current folder).
+    library : path or Library, optional
+        The motion library of the Ops tab (join, blend) and "Save to library" (default
+        :func:`motionsphere.library.default_library_path`; opened on first use, made on the first save).
     """
 
     def __init__(
@@ -669,6 +674,7 @@ class EditorApp:
         port: int = 8080,
         autosave_dir: str | Path | None | bool = None,
         export_dir: str | Path | None = None,
+        library: Any = None,
         verbose: bool = False,
     ) -> None:
         import viser
@@ -682,6 +688,7 @@ class EditorApp:
             autosave_dir = default_autosave_dir()
         self.store = TabStore(lambda: (initial, source), None if autosave_dir is False else autosave_dir)
         self.export_dir = Path(export_dir) if export_dir is not None else Path.cwd()
+        self.library = library if isinstance(library, EditorLibrary) else EditorLibrary(library)
         self.clients: dict[int, ClientUI] = {}
         self.server = viser.ViserServer(host=host, port=port, verbose=verbose)
         self.server.gui.set_panel_label("motionsphere")
@@ -715,6 +722,8 @@ class EditorApp:
         except Exception:  # noqa: BLE001 - no tab id: a fresh tab
             tab = None
         tab_id, state, restored = self.store.attach(tab, client.client_id)
+        if state.library is None or state.library.path != self.library.path:
+            state.library = self.library
         if tab_id != tab:
             try:
                 from viser import _messages
@@ -765,10 +774,17 @@ def serve(
     port: int = 8080,
     autosave_dir: str | Path | None | bool = None,
     export_dir: str | Path | None = None,
+    library: Any = None,
 ) -> None:
     """Run the editor until interrupted (Ctrl-C)."""
     app = EditorApp(
-        motion, source=source, host=host, port=port, autosave_dir=autosave_dir, export_dir=export_dir
+        motion,
+        source=source,
+        host=host,
+        port=port,
+        autosave_dir=autosave_dir,
+        export_dir=export_dir,
+        library=library,
     )
     print(f"motionsphere editor: http://{host}:{app.port}  (Ctrl-C to stop)", flush=True)
     try:

@@ -1,8 +1,9 @@
 """The editor's GUI panels, built on one viser client: handles only, no editing logic.
 
-:class:`Panels` creates the controls (timeline, history, and the tabs Pose, Keys, Props, Sphere,
-File) and :meth:`Panels.sync` shows an :class:`~motionsphere.editor.state.EditorState` in them;
-what the controls do is wired by :class:`motionsphere.editor.app.ClientUI`. Values the server sets
+:class:`Panels` creates the controls (timeline, history, and the tabs Pose, Keys, Ops, Props,
+Sphere, File; the Ops tab and the save controls come from :mod:`.ops_panel`) and
+:meth:`Panels.sync` shows an :class:`~motionsphere.editor.state.EditorState` in them; what the
+controls do is wired by :class:`motionsphere.editor.app.ClientUI`. Values the server sets
 call the handles' callbacks with ``event.client is None``; the wiring ignores those, so only the
 user's own gestures edit.
 """
@@ -15,6 +16,7 @@ import numpy as np
 
 from ..edit.layers import FALLOFFS
 from ..humanoid import VARIANTS
+from .ops_panel import OpsPanel, SavePanel
 from .state import EFFECTORS, SCOPES, SPEEDS, EditorState, writable_extensions
 
 __all__ = ["MAX_VIOLATION_BUTTONS", "PLAYBACK_SPEEDS", "Panels"]
@@ -78,6 +80,9 @@ class Panels:
             self.scratch_frames = gui.add_number("New motion frames", 61, min=2, max=6000, step=1)
             self.scratch = gui.add_button("New from attention pose")
 
+        with tabs.add_tab("Ops"):
+            self.ops = OpsPanel(gui, state)
+
         with tabs.add_tab("Props"):
             self.add_prop = gui.add_button_group("Add", ("sphere", "bar", "box"))
             self.prop = gui.add_dropdown("Prop", ("(none)",))
@@ -105,6 +110,7 @@ class Panels:
             self.export_overwrite = gui.add_checkbox("Overwrite", False)
             self.export_actions = gui.add_button_group("Export", ("Save on server", "Download"))
             self.export_readout = gui.add_markdown("")
+            self.save = SavePanel(gui)
             self.variant = gui.add_dropdown("Body", VARIANTS, initial_value=state.model.variant)
             self.height = gui.add_slider("Height [m]", 1.2, 2.2, 0.01, round(state.model.height, 2))
         self.tabs = tabs
@@ -130,6 +136,7 @@ class Panels:
         self.sync_dofs(state)
         self.sync_keys(state)
         self.sync_props(state, None)
+        self.ops.sync(state)
         self.source.content = (
             f"**Motion:** {state.session.source or state.motion.metadata.get('source') or 'unsaved'}"
         )
