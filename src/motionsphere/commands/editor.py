@@ -14,8 +14,11 @@ def register(app: typer.Typer) -> None:
     @app.command()
     def editor(
         file: Annotated[
-            Path | None,
-            typer.Argument(help="A motion file (any readable format); default: the embedded boxing hook."),
+            str | None,
+            typer.Argument(
+                help="A motion file (any readable format) or library:<id> (an entry of --library); "
+                "default: the embedded boxing hook."
+            ),
         ] = None,
         host: Annotated[str, typer.Option(help="Address to listen on (127.0.0.1: this machine only).")] = (
             "127.0.0.1"
@@ -29,10 +32,20 @@ def register(app: typer.Typer) -> None:
             bool, typer.Option("--no-autosave", help="Keep edits in memory only.")
         ] = False,
         out_dir: Annotated[
-            Path | None, typer.Option(help="Folder that 'Save on server' exports to (default: here).")
+            Path | None,
+            typer.Option(
+                help="Folder that 'Save on server' and 'Save as scenario' write to (default: here)."
+            ),
+        ] = None,
+        library: Annotated[
+            Path | None,
+            typer.Option(
+                help="The motion library (join/blend with its motions, 'Save to library'); default "
+                "$MOTIONSPHERE_LIBRARY or the user's data folder."
+            ),
         ] = None,
     ) -> None:
-        """Open the editor in the browser: pose (FK/IK), keyframes, props, Motion-Sphere, export."""
+        """Open the editor in the browser: pose (FK/IK), keyframes, ops, props, Motion-Sphere, export."""
         try:
             import viser  # noqa: F401
         except ImportError:
@@ -40,13 +53,16 @@ def register(app: typer.Typer) -> None:
 
             raise MotionError("the editor needs viser: pip install 'motionsphere[editor]'") from None
         from ..editor.app import serve
+        from ..editor.state import EditorLibrary, on_humanoid
 
+        lib = EditorLibrary(library)
         motion, source = None, None
-        if file is not None:
+        if file is not None and file.startswith("library:"):
+            motion, source = on_humanoid(lib.get(file.removeprefix("library:"))), file
+        elif file is not None:
             from .. import load
-            from ..editor.state import on_humanoid
 
-            motion, source = on_humanoid(load(file)), str(file)
+            motion, source = on_humanoid(load(file)), str(Path(file).resolve())
         serve(
             motion,
             source=source,
@@ -54,4 +70,5 @@ def register(app: typer.Typer) -> None:
             port=port,
             autosave_dir=False if no_autosave else autosave_dir,
             export_dir=out_dir,
+            library=lib,
         )
