@@ -258,3 +258,226 @@ def test_tab_store_keeps_tabs_apart_and_reloads_restore(tmp_path, hook):
     fresh = TabStore(lambda: (hook, None), tmp_path)  # a restarted server
     _, back, restored = fresh.attach(a_id, client_id=9)
     assert restored and np.array_equal(back.motion.local_rotations, a.motion.local_rotations)
+
+
+# --- whole-motion operations, the library and scenarios ---------------------------------------------
+
+
+@pytest.fixture
+def lib_state(hook, tmp_path):
+    """A tab with a library holding the hook (as 'hook') and its reverse (as 'back')."""
+    from motionsphere.editor.state import EditorLibrary
+
+    library = EditorLibrary(tmp_path / "lib.sqlite")
+    lib = library.open(create=True)
+    lib.add_motion(hook, "hook", tags={"action": "hook"})
+    lib.add_motion(ms.edit.ops.reverse(hook), "back")
+    s = EditorState(hook, autosave_dir=tmp_path / "auto", tab="tab0002", library=library)
+    return s
+
+
+def test_trim_keeps_the_frame_range_and_is_undoable(state, hook):
+    m = state.trim(10, 50)
+    assert m.num_frames == 40
+    assert np.array_equal(m.local_rotations, hook.local_rotations[10:50])
+    assert state.session.history == [{"op": "trim", "params": {"start": 10, "stop": 50}}]
+    assert state.frame == 38  # still inside
+    state.undo()
+    assert state.motion.num_frames == hook.num_frames
+
+
+@pytest.mark.parametrize(("start", "stop"), [(50, 10), (0, 500), (-200, 3)])
+def test_a_bad_frame_range_changes_nothing(state, hook, start, stop):
+    with pytest.raises(MotionValueError, match="trim"):
+        state.trim(start, stop)
+    assert state.session_step == 0 and state.motion is hook
+
+
+def test_duplicate_a_chunk_pingpong(state, hook):
+    m = state.duplicate(20, 40, times=2, pingpong=True)
+    assert m.num_frames == 81 + 2 * 2 * (40 - 20 - 1)
+    assert np.array_equal(m.local_rotations[:40], hook.local_rotations[:40])
+    # the first copy goes back: frame 40 of the result is the chunk's frame 38
+    assert np.array_equal(m.local_rotations[40], hook.local_rotations[38])
+    assert state.session.history[-1] == {
+        "op": "duplicate",
+        "params": {"start": 20, "stop": 40, "times": 2, "pingpong": True},
+    }
+    with pytest.raises(MotionValueError, match="times"):
+        state.duplicate(20, 40, times=0)
+    assert state.session_step == 1
+
+
+def test_mirror_limb_copies_the_right_arm_onto_the_left(state, hook):
+    m = state.mirror_limb("r_arm")
+    sk = m.skeleton
+    r, left = sk.index("r_upper_arm"), sk.index("l_upper_arm")
+    expected = hook.local_rotations[:, r] * np.array([1.0, -1.0, 1.0, -1.0])
+    np.testing.assert_array_equal(m.local_rotations[:, left], expected)
+    np.testing.assert_array_equal(m.local_rotations[:, r], hook.local_rotations[:, r])
+    with pytest.raises(MotionValueError, match="limb"):
+        state.mirror_limb("tail")
+    assert state.session_step == 1
+
+
+@pytest.mark.parametrize(("speed", "frames"), [("fast", 54), ("slow", 161), (2.0, 41), ("0.5", 161)])
+def test_speed_change_resamples(state, speed, frames):
+    m = state.change_speed(speed)
+    assert m.num_frames == frames and m.fps == 60.0
+    assert state.session.history[-1]["op"] == "resample"
+
+
+@pytest.mark.parametrize("speed", ["quick", 0.0, -1.0, "nan"])
+def test_bad_speeds_change_nothing(state, hook, speed):
+    with pytest.raises(MotionValueError, match="speed"):
+        state.change_speed(speed)
+    assert state.motion is hook
+
+
+def test_join_with_a_library_motion(lib_state, hook):
+    m = lib_state.join_library("back", blend_frames=10)
+    assert m.num_frames == 2 * hook.num_frames
+    assert np.array_equal(m.local_rotations[:81], hook.local_rotations)
+    back = ms.edit.ops.reverse(hook)
+    np.testing.assert_allclose(m.local_rotations[91:, 5:], back.local_rotations[10:, 5:], atol=1e-12)
+    assert lib_state.session.history[-1] == {
+        "op": "join",
+        "params": {"other": "library:back", "blend_frames": 10},
+    }
+
+
+def test_unknown_library_id_names_close_ids_and_changes_nothing(lib_state, hook):
+    from motionsphere.library import UnknownMotion
+
+    with pytest.raises(UnknownMotion, match="did you mean hook"):
+        lib_state.join_library("hooks")
+    with pytest.raises(UnknownMotion):
+        lib_state.blend_library("nope", 0.5)
+    assert lib_state.session_step == 0 and lib_state.motion is hook
+
+
+def test_ops_without_a_library_say_so(state):
+    with pytest.raises(MotionValueError, match="no motion library"):
+        state.join_library("hook")
+
+
+@pytest.mark.parametrize("mask", ["whole body", "arms", "legs"])
+def test_blend_with_a_library_motion_by_mask(lib_state, hook, mask):
+    back = ms.edit.ops.reverse(hook)
+    m = lib_state.blend_library("back", 1.0, mask)
+    sk = m.skeleton
+    arm, leg = sk.index("r_lower_arm"), sk.index("r_lower_leg")
+    src = {"whole body": (back, back), "arms": (back, hook), "legs": (hook, back)}[mask]
+    np.testing.assert_array_equal(m.local_rotations[:, arm], src[0].local_rotations[:, arm])
+    np.testing.assert_array_equal(m.local_rotations[:, leg], src[1].local_rotations[:, leg])
+    with pytest.raises(MotionValueError, match="weight"):
+        lib_state.blend_library("back", 1.5)
+    with pytest.raises(MotionValueError, match="mask"):
+        lib_state.blend_library("back", 0.5, "tail")
+    assert lib_state.session_step == 1
+
+
+def test_save_to_library_from_a_library_motion_records_parent_and_steps(lib_state, tmp_path):
+    lib_state.load_library("hook")
+    lib_state.duplicate(20, 40, times=1)
+    lib_state.blend_library("back", 0.3, "legs")
+    assert lib_state.base_library_id() == "hook"
+    lid = lib_state.save_to_library("hook-double", "action=hook, speed = fast")
+    lib = lib_state.library.open()
+    entry = lib.entry(lid)
+    assert entry.kind == "derived" and dict(entry.tags)["speed"] == "fast"
+    assert entry.parents == ("hook", "back")
+    prov = lib.provenance(lid)
+    rec = prov.records[0]
+    assert rec.tool == "editor" and rec.steps == lib_state.session.history
+    assert [r.id for r in prov.records] == ["hook-double", "back", "hook"]
+    stored = lib.get(lid)
+    assert np.array_equal(stored.local_rotations, lib_state.motion.local_rotations)
+    replayed = ms.EditSession.replay(
+        lib.get("hook"), rec.steps, sources=ms.edit.session.MotionSources(library=lib)
+    )
+    assert np.array_equal(replayed.local_rotations, stored.local_rotations)
+
+
+def test_save_to_library_stores_a_foreign_base_first(lib_state, hook):
+    lib_state.load_motion(ms.edit.ops.trim(hook, 5, 70), "somewhere/hook.bvh")
+    lib_state.mirror_limb("l_leg")
+    lib_state.save_to_library("hook-mirrored")
+    lib = lib_state.library.open()
+    assert lib.entry("hook-mirrored").parents == ("hook-mirrored-base",)
+    base = lib.entry("hook-mirrored-base")
+    assert base.kind == "imported" and base.num_frames == 65
+
+
+def test_save_to_library_duplicates_are_clear(lib_state, hook):
+    from motionsphere.library import LibraryError
+
+    lib_state.trim(0, 60)
+    lib_state.save_to_library("short")
+    with pytest.raises(LibraryError, match="'short' is taken"):
+        lib_state.save_to_library("short")
+    with pytest.raises(LibraryError, match="already in the library as 'short'"):
+        lib_state.save_to_library("short2")
+    lib_state.undo()  # the hook itself: stored already as 'hook'
+    with pytest.raises(LibraryError, match="as 'hook'"):
+        lib_state.save_to_library("again")
+    with pytest.raises(MotionValueError, match="KEY=VALUE"):
+        lib_state.save_to_library("tagged", "speed fast")
+    assert "again" not in lib_state.library.open() and "short2-base" not in lib_state.library.open()
+
+
+def _replayed(path, library=None):
+    r = ms.run_scenario(path, library=library, validate=False)
+    return r.motion
+
+
+def test_scenario_from_a_library_motion_replays_to_the_tab_motion(lib_state, tmp_path):
+    lib_state.load_library("hook")
+    lib_state.duplicate(30, 45, times=2, pingpong=True)
+    lib_state.join_library("back", blend_frames=8)
+    lib_state.change_speed(1.3)
+    lib_state.add_prop("sphere")
+    path = lib_state.save_scenario(tmp_path / "out" / "double.yaml")
+    text = path.read_text()
+    assert "motion: library:hook" in text and "sphere1" in text and "variant: male" in text
+    m = _replayed(path, lib_state.library.open())
+    assert np.array_equal(m.local_rotations, lib_state.motion.local_rotations)
+    assert np.array_equal(m.root_positions, lib_state.motion.root_positions)
+
+
+def test_scenario_writes_a_lossless_base_beside_it(state, tmp_path):
+    state.set_body("female", 1.62)  # the base is now a rescaled motion no file holds
+    state.mirror_limb("r_arm")
+    state.change_speed("slow")
+    out = tmp_path / "out"
+    out.mkdir()
+    path = state.save_scenario(out / "slow.yaml")
+    assert (out / "slow.base.csv").is_file()
+    assert "path: slow.base.csv" in path.read_text() and "variant: female" in path.read_text()
+    m = _replayed(path)
+    np.testing.assert_allclose(m.local_rotations, state.motion.local_rotations, atol=1e-9, rtol=0)
+    np.testing.assert_allclose(m.root_positions, state.motion.root_positions, atol=1e-9, rtol=0)
+    with pytest.raises(ms.errors.FileExists, match="Overwrite"):
+        state.save_scenario(out / "slow.yaml")
+    state.trim(0, 100)
+    state.save_scenario(out / "slow.yaml", overwrite=True)
+    assert _replayed(path).num_frames == 100
+
+
+def test_scenario_references_the_source_file_by_absolute_path(state, tmp_path, hook):
+    src = ms.save(hook, tmp_path / "hook.csv")
+    state.load_motion(ms.load(src), str(src))
+    state.trim(3, 60)
+    path = state.save_scenario(tmp_path / "sc" / "t.yaml")
+    assert f"path: {src.resolve()}" in path.read_text()
+    assert not (tmp_path / "sc" / "t.base.csv").exists()
+    assert np.array_equal(_replayed(path).local_rotations, state.motion.local_rotations)
+
+
+def test_recovered_tab_replays_library_steps(lib_state, tmp_path, hook):
+    lib_state.join_library("back", blend_frames=4)
+    lib_state.close()
+    back = EditorState.recover(tmp_path / "auto", "tab0002")
+    assert back is not None and back.session_step == 1 and back.session.can_undo
+    assert back.library.path == lib_state.library.path
+    assert np.array_equal(back.motion.local_rotations, lib_state.motion.local_rotations)
