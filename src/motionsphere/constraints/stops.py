@@ -8,11 +8,18 @@ the result is the edit at fraction ``s[f]`` (rotate a joint by ``s·angle``, rea
 ``lerp(current, target, s)``, add ``s`` times a displacement layer...). :func:`constrained` searches
 ``s`` per frame, all frames at once:
 
-1. *sweep*: ``s`` is sampled on a uniform grid fine enough that no capsule point moves further
+1. *pilot*: the edit at ``s = k/8`` shows how far each capsule end travels;
+2. *sweep*: ``s`` is sampled on a uniform grid fine enough that no capsule point moves further
    between two samples than the thinnest checked contact (so nothing can tunnel through a bar or a
-   limb between samples; the grid is sized from a pilot sweep of the capsule ends, at most
-   ``max_samples`` steps); the first violating sample of each frame brackets its stop;
-2. *bisection* of each bracket, vectorised over frames, to ``tol`` in ``s``.
+   limb between samples; the grid is sized from the pilot, at most ``max_samples`` steps, and
+   reuses its samples); the first violating sample of each frame brackets its stop;
+3. *refinement* of each bracket to ``tol`` in ``s``, vectorised over frames: bisection, or, with
+   ``edit_rows``, a split of every bracket into many parts per call.
+
+Only the frames the edit changes are checked. With ``edit_rows`` — the same edit evaluated on
+chosen (frame, fraction) rows, frames may repeat — every stage is one call of the edit and one of
+the contact kernel on the stacked rows (at most ``_ROW_BUDGET`` rows a call) instead of one call on
+the whole motion per sample: the reach, rotate and displacement edits below supply it.
 
 A constraint is *violated* when a penetration gets deeper than it was at ``s = 0`` (so motions that
 already penetrate — real mocap does, see :func:`~.contacts.check_contacts` — can still be edited, but
@@ -25,7 +32,7 @@ stopped frame, the constraint that stopped it, with the contacts of the result.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -49,9 +56,11 @@ __all__ = [
 
 Array = NDArray[np.float64]
 EditFn = Callable[[Motion, Array], Motion]
+RowsFn = Callable[[NDArray[np.int64], Array], Motion]
 
 _DEPTH_SLACK = 1e-9  # [m] a penetration may deepen by rounding without counting as a violation
 _PILOT = 8  # samples of the pilot sweep
+_ROW_BUDGET = 1024  # (frame, fraction) rows per batched evaluation of the edit and the depths
 
 
 @dataclass(frozen=True, eq=False)
@@ -147,8 +156,9 @@ class _Constraints:
             thick.append(float((body.radius[ia] + body.radius[ib] - scene.allowance.matrix[ia, ib]).min()))
         self.step = max(min(thick), 0.005)  # [m] the largest capsule step that cannot tunnel
 
-    def depths(self, motion: Motion) -> Array:
-        """Penetration depths (F, K) [m] of every constraint column (negative = clear)."""
+    def measure(self, motion: Motion) -> tuple[Array, Array]:
+        """Penetration depths (F, K) [m] of every constraint column (negative = clear), and the
+        capsule ends (F, 2S, 3) [m]."""
         m = self.scene.measure(motion, self_collision=self.self_collision)
         cols = []
         if self.self_collision:
@@ -157,10 +167,12 @@ class _Constraints:
         cols += [-m["props"][p.id] for p in self.props]
         if self.ground:
             cols.append(-m["ground"])
-        return np.concatenate(cols, axis=1) if cols else np.zeros((motion.num_frames, 0))
+        depth = np.concatenate(cols, axis=1) if cols else np.zeros((motion.num_frames, 0))
+        return depth, np.concatenate((m["p0"], m["p1"]), axis=1)
 
-    def ends(self, motion: Motion) -> Array:
-        return np.concatenate(self.scene.body.capsules(motion), axis=1)  # (F, 2S, 3)
+    def depths(self, motion: Motion) -> Array:
+        """Penetration depths (F, K) [m] of every constraint column (negative = clear)."""
+        return self.measure(motion)[0]
 
 
 def _call(edit_fn: EditFn, motion: Motion, s: Array) -> Motion:
@@ -177,12 +189,85 @@ def _call(edit_fn: EditFn, motion: Motion, s: Array) -> Motion:
     return out
 
 
+def _call_rows(edit_rows: RowsFn, motion: Motion, frames: NDArray[np.int64], s: Array) -> Motion:
+    out = edit_rows(frames, s)
+    if not isinstance(out, Motion) or out.num_frames != len(frames):
+        raise MotionValueError(
+            f"edit_rows(frames, s) must return a Motion of one frame per row ({len(frames)}), "
+            f"got {type(out).__name__}"
+        )
+    if not out.skeleton.same_hierarchy(motion.skeleton):
+        raise MotionValueError("edit_rows(frames, s) returned a motion on another skeleton")
+    return out
+
+
+def _stack(motions: Sequence[Motion]) -> Motion:
+    """The frames of motions on one skeleton, one after the other (cached kinematics carried along)."""
+    first = motions[0]
+    jt = None
+    if any(m.joint_translations is not None for m in motions):
+        jt = np.concatenate([m.local_translations for m in motions])
+    out = Motion(
+        first.skeleton,
+        first.fps,
+        np.concatenate([m.root_positions for m in motions]),
+        np.concatenate([m.local_rotations for m in motions]),
+        jt,
+        first.metadata,
+    )
+    if all("_fk" in m.__dict__ for m in motions):
+        fk = tuple(np.concatenate([m._fk[i] for m in motions]) for i in (0, 1))
+        for a in fk:
+            a.setflags(write=False)
+        out.__dict__["_fk"] = fk
+    return out
+
+
+def _rows_by_calls(edit_fn: EditFn, motion: Motion) -> RowsFn:
+    """``edit_rows`` from ``edit_fn`` alone: one whole-motion call per repetition of a frame."""
+    n = motion.num_frames
+
+    def rows(frames: NDArray[np.int64], s: Array) -> Motion:
+        order = np.argsort(frames, kind="stable")
+        ranked = frames[order]
+        first = np.flatnonzero(np.r_[True, ranked[1:] != ranked[:-1]])
+        occurrence = np.empty(len(frames), dtype=np.int64)  # how many earlier rows have the frame
+        occurrence[order] = np.arange(len(frames)) - np.repeat(first, np.diff(np.r_[first, len(frames)]))
+        parts, where = [], []
+        for level in range(int(occurrence.max()) + 1):
+            sel = np.flatnonzero(occurrence == level)
+            s_full = np.ones(n)
+            s_full[frames[sel]] = s[sel]
+            parts.append(_call(edit_fn, motion, s_full)[frames[sel]])
+            where.append(sel)
+        out = parts[0] if len(parts) == 1 else _stack(parts)
+        perm = np.concatenate(where)
+        return out if np.array_equal(perm, np.arange(len(frames))) else out[np.argsort(perm)]
+
+    return rows
+
+
 def _changed(a: Motion, b: Motion) -> NDArray[np.bool_]:
     ch = np.any(a.local_rotations != b.local_rotations, axis=(1, 2))
     ch |= np.any(a.root_positions != b.root_positions, axis=1)
     if a.joint_translations is not None or b.joint_translations is not None:
         ch |= np.any(a.local_translations != b.local_translations, axis=(1, 2))
     return ch
+
+
+def _refinement(active: int, ratio: float, batched: bool) -> tuple[int, int]:
+    """``(k, iterations)``: each iteration splits every bracket into ``k`` parts, ``k^iterations >=
+    ratio``; batched, as few iterations as keep ``active · (k − 1)`` rows per call in the budget."""
+    if ratio <= 1.0:
+        return 2, 0
+    bisections = int(np.ceil(np.log2(ratio)))
+    if not batched:
+        return 2, bisections
+    for iters in range(1, bisections + 1):
+        k = max(2, int(np.ceil(ratio ** (1.0 / iters))))
+        if active * (k - 1) <= _ROW_BUDGET or k == 2:
+            return k, iters
+    return 2, bisections  # pragma: no cover - k reaches 2 at the latest at ``bisections``
 
 
 def constrained(
@@ -197,6 +282,7 @@ def constrained(
     allowance: Allowance | Mapping[tuple[str, str], float | None] | None = None,
     contact_tol: float = 0.005,
     max_samples: int = 256,
+    edit_rows: RowsFn | None = None,
 ) -> tuple[Motion, StopReport]:
     """Apply ``edit_fn`` as far as the constraints admit, frame by frame.
 
@@ -224,6 +310,12 @@ def constrained(
         For the contacts of the result [m].
     max_samples : int
         Upper bound of the sweep's grid (see the module docstring).
+    edit_rows : callable ``(frames, s) -> Motion``, optional
+        The same edit on rows: ``frames`` (m,) frame indices of ``motion`` (they may repeat) and
+        ``s`` (m,) fractions; row ``i`` of the result (a Motion of m frames) must be frame
+        ``frames[i]`` of ``edit_fn(motion, s')`` for any ``s'`` with ``s'[frames[i]] = s[i]``.
+        Lets the search evaluate many fractions in one call (much faster); without it, every
+        sample is a call of ``edit_fn`` on the whole motion.
 
     Returns
     -------
@@ -249,47 +341,73 @@ def constrained(
     reasons: list[str | None] = [None] * n
     samples = 0
     if sub.size and cons.labels:
-        base = np.maximum(cons.depths(m0[sub]), 0.0) + _DEPTH_SLACK
-        # pilot: how far the capsule ends travel, to size the sweep's grid (its motions are reused)
-        pilot = {k / _PILOT: _call(edit_fn, motion, np.full(n, k / _PILOT)) for k in range(1, _PILOT)}
-        pilot[1.0] = m1
-        ends = np.stack([cons.ends(m[sub]) for m in (m0, *(pilot[k / _PILOT] for k in range(1, _PILOT + 1)))])
-        path = np.linalg.norm(np.diff(ends, axis=0), axis=-1).max(axis=2).sum(axis=0)  # (n,) [m]
+        batched = edit_rows is not None
+        rows_fn = edit_rows if edit_rows is not None else _rows_by_calls(edit_fn, motion)
+        ns = sub.size
 
-        def at(s_val: float) -> Motion:
-            return pilot[s_val] if s_val in pilot else _call(edit_fn, motion, np.full(n, s_val))
+        def edited(rows: NDArray[np.int64], s: Array) -> Motion:
+            return _call_rows(rows_fn, motion, sub[rows], s)
 
+        # pilot: how far the capsule ends travel, to size the sweep's grid (its depths are reused)
+        ks = np.arange(1, _PILOT)
+        pilot = edited(np.tile(np.arange(ns), ks.size), np.repeat(ks / _PILOT, ns))
+        depth, ends = cons.measure(_stack([m0[sub], pilot, m1[sub]]))
+        depth = depth.reshape(_PILOT + 1, ns, -1)
+        ends = ends.reshape(_PILOT + 1, ns, *ends.shape[1:])
+        base = np.maximum(depth[0], 0.0) + _DEPTH_SLACK
+        path = np.linalg.norm(np.diff(ends, axis=0), axis=-1).max(axis=2).sum(axis=0)  # (ns,) [m]
         samples = int(min(max_samples, max(_PILOT, _PILOT * np.ceil(path.max() / cons.step / _PILOT))))
-        lo = np.zeros(sub.size)
-        hi = np.ones(sub.size)
-        label = np.full(sub.size, -1)
-        pending = np.ones(sub.size, dtype=bool)
-        for k in range(1, samples + 1):
-            rows = np.flatnonzero(pending)
-            if not rows.size:
+
+        # sweep: the first violating sample k / samples of each frame (samples > first: none)
+        first = np.full(ns, samples + 1)
+        label = np.full(ns, -1)
+
+        def record(rows: NDArray[np.int64], k: NDArray[np.int64], depth: Array) -> None:
+            """Keep, per row, the earliest violating sample among these (rows, k ascending per row)."""
+            depth = depth - base[rows]
+            bad = np.flatnonzero((depth > 0).any(axis=1) & (k < first[rows]))
+            r, at = np.unique(rows[bad], return_index=True)  # each row's first hit: its smallest k
+            first[r] = k[bad[at]]
+            label[r] = np.argmax(depth[bad[at]], axis=1)
+
+        grid = np.arange(1, samples + 1)
+        on_pilot = (_PILOT * grid) % samples == 0  # the pilot's samples j / _PILOT on the grid
+        for k in grid[on_pilot]:
+            j = _PILOT * k // samples
+            record(np.arange(ns), np.full(ns, k), depth[j])
+        todo = grid[~on_pilot]
+        while todo.size:
+            pending = np.flatnonzero(first > todo[0])
+            if not pending.size:
                 break
-            depth = cons.depths(at(k / samples)[sub[rows]]) - base[rows]
-            bad = (depth > 0).any(axis=1)
-            hit = rows[bad]
-            hi[hit] = k / samples
-            lo[hit] = (k - 1) / samples
-            label[hit] = np.argmax(depth[bad], axis=1)
-            pending[hit] = False
-        pilot.clear()
-        active = np.flatnonzero(~pending)
-        iters = int(np.ceil(np.log2(1.0 / (samples * tol)))) if samples * tol < 1 else 0
-        for _ in range(iters):
-            if not active.size:
-                break
-            mid = 0.5 * (lo[active] + hi[active])
-            s = np.ones(n)
-            s[sub[active]] = mid
-            depth = cons.depths(_call(edit_fn, motion, s)[sub[active]]) - base[active]
-            bad = (depth > 0).any(axis=1)
-            hi[active[bad]] = mid[bad]
-            label[active[bad]] = np.argmax(depth[bad], axis=1)
-            lo[active[~bad]] = mid[~bad]
-        frac[sub] = np.where(pending, 1.0, lo)
+            chunk = todo[: max(1, _ROW_BUDGET // pending.size) if batched else 1]
+            todo = todo[chunk.size :]
+            rows = np.repeat(pending, chunk.size)
+            k = np.tile(chunk, pending.size)
+            keep = k < first[rows]
+            rows, k = rows[keep], k[keep]
+            if rows.size:
+                record(rows, k, cons.measure(edited(rows, k / samples))[0])
+
+        # refinement of each bracket ((first - 1) / samples, first / samples] to tol
+        active = np.flatnonzero(first <= samples)
+        lo = (first[active] - 1) / samples
+        hi = first[active] / samples
+        parts, iters = _refinement(active.size, 1.0 / (samples * tol), batched)
+        j = np.arange(1, parts)
+        for _ in range(iters if active.size else 0):
+            points = ((parts - j) * lo[:, None] + j * hi[:, None]) / parts  # (a, parts - 1)
+            rows = np.repeat(active, j.size)
+            d = cons.measure(edited(rows, points.reshape(-1)))[0] - base[rows]
+            bad = (d > 0).any(axis=1).reshape(active.size, j.size)
+            hit = bad.any(axis=1)
+            at = np.argmax(bad, axis=1)  # the first violating point, where one violates
+            lab = np.argmax(d.reshape(active.size, j.size, -1)[np.arange(active.size), at], axis=1)
+            new_lo = np.where(at > 0, points[np.arange(active.size), at - 1], lo)
+            lo = np.where(hit, new_lo, points[:, -1])
+            hi = np.where(hit, points[np.arange(active.size), at], hi)
+            label[active[hit]] = lab[hit]
+        frac[sub[active]] = lo
         for r in active:
             reasons[sub[r]] = cons.labels[label[r]]
     result = m1 if np.all(frac == 1.0) else _call(edit_fn, motion, frac)
