@@ -453,8 +453,26 @@ def rotate_joint_constrained(
             m, joint, dof, s[idx] * a, frames=idx, limits=limits, degrees=degrees, model=model
         )
 
+    pos = _positions(idx, motion.num_frames)
+
+    def rows(frames: NDArray[np.int64], s: Array) -> Motion:
+        part, k = motion[frames], pos[frames]
+        r = np.flatnonzero(k >= 0)
+        if not r.size:
+            return part
+        return rotate_joint(
+            part, joint, dof, s[r] * a[k[r]], frames=r, limits=limits, degrees=degrees, model=model
+        )
+
     kw = {"self_collision": self_collision, "ground": ground, "tol": tol, "allowance": allowance}
-    return constrained(edit, motion, props=props, model=model, **kw)
+    return constrained(edit, motion, props=props, model=model, edit_rows=rows, **kw)
+
+
+def _positions(idx: NDArray[np.int64], num_frames: int) -> NDArray[np.int64]:
+    """Where each frame is in the selection ``idx`` (num_frames,), -1 for frames not in it."""
+    pos = np.full(num_frames, -1, dtype=np.int64)
+    pos[idx] = np.arange(len(idx))
+    return pos
 
 
 def _inside(prop: Any, points: Array) -> NDArray[np.bool_]:
@@ -520,8 +538,27 @@ def reach_constrained(
     def targets_at(s: Array) -> Array:
         return cur + s[idx, None] * (tgt - cur)
 
+    solved: dict[bytes, NDArray[np.bool_]] = {}  # the reached flags of the whole-motion edits
+
     def edit(m: Motion, s: Array) -> Motion:
-        return ik.reach(m, effector, targets_at(s), frames=idx, model=model, **options)[0]
+        out, hit = ik.reach(m, effector, targets_at(s), frames=idx, model=model, **options)
+        if m is motion:
+            solved[s.tobytes()] = hit
+        return out
+
+    pos = _positions(idx, motion.num_frames)
+    pole = options.get("pole")
+    poles = None if pole is None else np.broadcast_to(ik._as_points(pole, len(idx), "pole"), (len(idx), 3))
+
+    def rows(frames: NDArray[np.int64], s: Array) -> Motion:
+        part, k = motion[frames], pos[frames]
+        r = np.flatnonzero(k >= 0)
+        if not r.size:
+            return part
+        kr = k[r]
+        opts = options if poles is None else {**options, "pole": poles[kr]}
+        goal = cur[kr] + s[r, None] * (tgt[kr] - cur[kr])
+        return ik.reach(part, effector, goal, frames=r, model=model, **opts)[0]
 
     out, rep = constrained(
         edit,
@@ -533,8 +570,11 @@ def reach_constrained(
         tol=stop_tol,
         allowance=allowance,
         contact_tol=contact_tol,
+        edit_rows=rows,
     )
-    _, reached = ik.reach(motion, effector, targets_at(rep.fraction), frames=idx, model=model, **options)
+    reached = solved.get(rep.fraction.tobytes())
+    if reached is None:
+        _, reached = ik.reach(motion, effector, targets_at(rep.fraction), frames=idx, model=model, **options)
     w = float(options.get("weight", 1.0))
     goal = cur + w * (tgt - cur)
     in_contact = np.zeros(len(idx), dtype=bool)
@@ -588,18 +628,28 @@ def displace_constrained(
     hm = humanoid_of(motion, model)
     resolved = resolve_limits(limits, hm)
 
-    def edit(m: Motion, s: Array) -> Motion:
-        ws = w * s[idx]
+    def layered(m: Motion, rows: NDArray[np.int64], ws: Array) -> Motion:
+        """``m`` with the layer at weights ``ws`` (r,) added on its frames ``rows`` (r,)."""
         rot = np.array(m.local_rotations)
         new = quat_multiply(
-            rot[idx][:, joints], quat_exp(ws[:, None, None] * layer.rotation_deltas[joints][None])
+            rot[rows][:, joints], quat_exp(ws[:, None, None] * layer.rotation_deltas[joints][None])
         )
         for k, j in enumerate(joints):
             new[:, k] = project_joint(resolved, hm.joints[j], new[:, k])
-        rot[idx[:, None], joints[None, :]] = new
+        rot[rows[:, None], joints[None, :]] = new
         pos = np.array(m.root_positions)
-        pos[idx] += ws[:, None] * layer.root_delta
+        pos[rows] += ws[:, None] * layer.root_delta
         return m.replace(local_rotations=rot, root_positions=pos)
 
+    def edit(m: Motion, s: Array) -> Motion:
+        return layered(m, idx, w * s[idx])
+
+    at = _positions(idx, motion.num_frames)
+
+    def rows(frames: NDArray[np.int64], s: Array) -> Motion:
+        part, k = motion[frames], at[frames]
+        r = np.flatnonzero(k >= 0)
+        return layered(part, r, w[k[r]] * s[r]) if r.size else part
+
     kw = {"self_collision": self_collision, "ground": ground, "tol": tol, "allowance": allowance}
-    return constrained(edit, motion, props=props, model=model, **kw)
+    return constrained(edit, motion, props=props, model=model, edit_rows=rows, **kw)
