@@ -43,7 +43,7 @@ from ..errors import InvalidJointName, MotionValueError
 from ..humanoid import Humanoid
 from ..motion import Motion
 from .body import Allowance
-from .contacts import CollisionScene, ContactReport, check_contacts, frame_runs, prop_gaps
+from .contacts import CollisionScene, ContactReport, check_contacts, frame_runs, prop_gaps, self_gaps
 from .props import Ground
 
 __all__ = [
@@ -61,6 +61,8 @@ RowsFn = Callable[[NDArray[np.int64], Array], Motion]
 _DEPTH_SLACK = 1e-9  # [m] a penetration may deepen by rounding without counting as a violation
 _PILOT = 8  # samples of the pilot sweep
 _ROW_BUDGET = 1024  # (frame, fraction) rows per batched evaluation of the edit and the depths
+_PILOT_ROWS = 4096  # up to this many rows, one batched call gives the whole pilot
+_CALL_ROWS = 200  # the fixed cost of one evaluation (edit + contact kernel) in rows, about 4 ms
 
 
 @dataclass(frozen=True, eq=False)
@@ -156,19 +158,35 @@ class _Constraints:
             thick.append(float((body.radius[ia] + body.radius[ib] - scene.allowance.matrix[ia, ib]).min()))
         self.step = max(min(thick), 0.005)  # [m] the largest capsule step that cannot tunnel
 
-    def measure(self, motion: Motion) -> tuple[Array, Array]:
+    def measure(self, motion: Motion, ref: Array | None = None) -> tuple[Array, Array]:
         """Penetration depths (F, K) [m] of every constraint column (negative = clear), and the
-        capsule ends (F, 2S, 3) [m]."""
-        m = self.scene.measure(motion, self_collision=self.self_collision)
+        capsule ends (F, 2S, 3) [m].
+
+        ``ref`` (F, 2S, 3): the capsule ends of the same frames before the edit. Then the self pairs
+        of two segments that did not move on any frame are not measured but given ``-inf``: their
+        depths are the ones before the edit, which never count as a violation.
+        """
+        scene, body = self.scene, self.scene.body
+        p0, p1 = body.capsules(motion)
+        ends = np.concatenate((p0, p1), axis=1)
         cols = []
         if self.self_collision:
-            ia, ib = self.scene.allowance.checked
-            cols.append(-m["self"] - self.scene.allowance.matrix[ia, ib])
-        cols += [-m["props"][p.id] for p in self.props]
+            ia, ib = scene.allowance.checked
+            if ref is None:
+                sel = np.ones(ia.size, dtype=bool)
+            else:
+                moved = np.any(ends != ref, axis=(0, 2)).reshape(2, -1).any(axis=0)  # (S,)
+                sel = moved[ia] | moved[ib]
+            col = np.full((motion.num_frames, ia.size), -np.inf)
+            if sel.any():
+                a, b = ia[sel], ib[sel]
+                col[:, sel] = -self_gaps(p0, p1, body.radius, a, b)[0] - scene.allowance.matrix[a, b]
+            cols.append(col)
+        cols += [-prop_gaps(p, p0, p1, body.radius) for p in self.props]
         if self.ground:
-            cols.append(-m["ground"])
+            cols.append(-prop_gaps(scene.ground, p0, p1, body.radius))
         depth = np.concatenate(cols, axis=1) if cols else np.zeros((motion.num_frames, 0))
-        return depth, np.concatenate((m["p0"], m["p1"]), axis=1)
+        return depth, ends
 
     def depths(self, motion: Motion) -> Array:
         """Penetration depths (F, K) [m] of every constraint column (negative = clear)."""
@@ -256,18 +274,22 @@ def _changed(a: Motion, b: Motion) -> NDArray[np.bool_]:
 
 
 def _refinement(active: int, ratio: float, batched: bool) -> tuple[int, int]:
-    """``(k, iterations)``: each iteration splits every bracket into ``k`` parts, ``k^iterations >=
-    ratio``; batched, as few iterations as keep ``active · (k − 1)`` rows per call in the budget."""
+    """``(k, iterations)`` of the refinement: each iteration splits every bracket into ``k`` parts,
+    with ``k ** iterations >= ratio``. Bisection unless batched; batched, the split that costs least
+    when a call costs as much as ``_CALL_ROWS`` rows, at most ``_ROW_BUDGET`` rows a call."""
     if ratio <= 1.0:
         return 2, 0
     bisections = int(np.ceil(np.log2(ratio)))
     if not batched:
         return 2, bisections
-    for iters in range(1, bisections + 1):
+    best = (2, bisections)
+    cost = bisections * (_CALL_ROWS + active)
+    for iters in range(1, bisections):
         k = max(2, int(np.ceil(ratio ** (1.0 / iters))))
-        if active * (k - 1) <= _ROW_BUDGET or k == 2:
-            return k, iters
-    return 2, bisections  # pragma: no cover - k reaches 2 at the latest at ``bisections``
+        rows = active * (k - 1)
+        if rows <= _ROW_BUDGET and iters * (_CALL_ROWS + rows) < cost:
+            best, cost = (k, iters), iters * (_CALL_ROWS + rows)
+    return best
 
 
 def constrained(
@@ -334,24 +356,34 @@ def constrained(
     scene = CollisionScene.build(motion, props, model=model, allowance=allowance)
     cons = _Constraints(scene, bool(self_collision), bool(ground))
     n = motion.num_frames
-    m0 = _call(edit_fn, motion, np.zeros(n))
-    m1 = _call(edit_fn, motion, np.ones(n))
+    batched = edit_rows is not None
+    rows_fn = edit_rows if edit_rows is not None else _rows_by_calls(edit_fn, motion)
+    pilot_s = np.arange(_PILOT + 1) / _PILOT
+    if batched:  # every frame at s = 0 and 1, and at the pilot's fractions when that is not too many rows
+        fr = pilot_s if pilot_s.size * n <= _PILOT_ROWS else np.array([0.0, 1.0])
+        every = _call_rows(rows_fn, motion, np.tile(np.arange(n), fr.size), np.repeat(fr, n))
+        m0, m1 = every[:n], every[-n:]
+    else:
+        m0 = _call(edit_fn, motion, np.zeros(n))
+        m1 = _call(edit_fn, motion, np.ones(n))
     sub = np.flatnonzero(_changed(m0, m1))
     frac = np.ones(n)
     reasons: list[str | None] = [None] * n
     samples = 0
     if sub.size and cons.labels:
-        batched = edit_rows is not None
-        rows_fn = edit_rows if edit_rows is not None else _rows_by_calls(edit_fn, motion)
         ns = sub.size
 
         def edited(rows: NDArray[np.int64], s: Array) -> Motion:
             return _call_rows(rows_fn, motion, sub[rows], s)
 
         # pilot: how far the capsule ends travel, to size the sweep's grid (its depths are reused)
-        ks = np.arange(1, _PILOT)
-        pilot = edited(np.tile(np.arange(ns), ks.size), np.repeat(ks / _PILOT, ns))
-        depth, ends = cons.measure(_stack([m0[sub], pilot, m1[sub]]))
+        if batched and fr.size == pilot_s.size:
+            stacked = every[(np.arange(pilot_s.size)[:, None] * n + sub).reshape(-1)]
+        else:
+            ks = np.arange(1, _PILOT)
+            pilot = edited(np.tile(np.arange(ns), ks.size), np.repeat(ks / _PILOT, ns))
+            stacked = _stack([m0[sub], pilot, m1[sub]])
+        depth, ends = cons.measure(stacked)
         depth = depth.reshape(_PILOT + 1, ns, -1)
         ends = ends.reshape(_PILOT + 1, ns, *ends.shape[1:])
         base = np.maximum(depth[0], 0.0) + _DEPTH_SLACK
@@ -380,14 +412,14 @@ def constrained(
             pending = np.flatnonzero(first > todo[0])
             if not pending.size:
                 break
-            chunk = todo[: max(1, _ROW_BUDGET // pending.size) if batched else 1]
+            chunk = todo[: max(1, _ROW_BUDGET // 2 // pending.size) if batched else 1]
             todo = todo[chunk.size :]
             rows = np.repeat(pending, chunk.size)
             k = np.tile(chunk, pending.size)
             keep = k < first[rows]
             rows, k = rows[keep], k[keep]
             if rows.size:
-                record(rows, k, cons.measure(edited(rows, k / samples))[0])
+                record(rows, k, cons.measure(edited(rows, k / samples), ends[0][rows])[0])
 
         # refinement of each bracket ((first - 1) / samples, first / samples] to tol
         active = np.flatnonzero(first <= samples)
@@ -398,7 +430,7 @@ def constrained(
         for _ in range(iters if active.size else 0):
             points = ((parts - j) * lo[:, None] + j * hi[:, None]) / parts  # (a, parts - 1)
             rows = np.repeat(active, j.size)
-            d = cons.measure(edited(rows, points.reshape(-1)))[0] - base[rows]
+            d = cons.measure(edited(rows, points.reshape(-1)), ends[0][rows])[0] - base[rows]
             bad = (d > 0).any(axis=1).reshape(active.size, j.size)
             hit = bad.any(axis=1)
             at = np.argmax(bad, axis=1)  # the first violating point, where one violates
@@ -410,7 +442,7 @@ def constrained(
         frac[sub[active]] = lo
         for r in active:
             reasons[sub[r]] = cons.labels[label[r]]
-    result = m1 if np.all(frac == 1.0) else _call(edit_fn, motion, frac)
+    result = m1 if np.all(frac == 1.0) and not batched else _call(edit_fn, motion, frac)
     contacts = check_contacts(
         result, scene.props, model=model, contact_tol=contact_tol, allowance=scene.allowance
     )

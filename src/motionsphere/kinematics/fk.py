@@ -1,6 +1,9 @@
-"""Forward kinematics, vectorised over frames: one Python loop over joints, numpy over frames."""
+"""Forward kinematics, vectorised over frames: one Python loop over the depths of the hierarchy, numpy over
+frames and the joints of one depth."""
 
 from __future__ import annotations
+
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -37,33 +40,52 @@ def forward_kinematics(
     global_positions : ndarray, shape (F, J, 3) [m]
     """
     n_frames, n_joints = local_rotations.shape[:2]
-    # component-major buffers (J, 4, F) and (J, 3, F): every component of every joint is one
-    # contiguous row, which is what the elementwise products below run fastest on
-    g_rot = np.empty((n_joints, 4, n_frames))
-    g_pos = np.empty((n_joints, 3, n_frames))
-    offsets = np.asarray(offsets, dtype=np.float64)
-    for j in range(n_joints):
-        if j == 0 and root_positions is not None:
-            t = root_positions.T
-        elif joint_translations is not None:
-            t = joint_translations[:, j].T
-        else:
-            t = offsets[j][:, None]
-        q = local_rotations[:, j].T
-        p = parents[j]
-        if p < 0:
-            g_rot[j] = q
-            g_pos[j] = t
-            continue
-        _compose(g_rot[p], np.ascontiguousarray(q), g_rot[j])
-        rotate_component_major(g_rot[p], t, g_pos[j])
-        g_pos[j] += g_pos[p]
+    # component-major buffers (4, J, F) and (3, J, F): every component of every joint is one
+    # contiguous row, which is what the elementwise products below run fastest on. The joints of
+    # one depth in the hierarchy are computed together (a few levels instead of one step per joint).
+    g_rot = np.empty((4, n_joints, n_frames))
+    g_pos = np.empty((3, n_joints, n_frames))
+    q = np.ascontiguousarray(np.asarray(local_rotations).transpose(2, 1, 0))
+    if joint_translations is not None:
+        t = np.ascontiguousarray(np.asarray(joint_translations).transpose(2, 1, 0))
+    else:
+        t = np.asarray(offsets, dtype=np.float64).T[:, :, None]  # (3, J, 1)
+    roots, levels = _levels(tuple(int(p) for p in parents))
+    g_rot[:, roots] = q[:, roots]
+    g_pos[:, roots] = t[:, roots]
+    if root_positions is not None and parents[0] < 0:
+        g_pos[:, 0] = root_positions.T
+    for joints, par in levels:
+        parent_rot = g_rot[:, par]
+        rot = np.empty((4, joints.size, n_frames))
+        pos = np.empty((3, joints.size, n_frames))
+        _compose(parent_rot, q[:, joints], rot)
+        rotate_component_major(parent_rot, t[:, joints], pos)
+        pos += g_pos[:, par]
+        g_rot[:, joints] = rot
+        g_pos[:, joints] = pos
     # (F, J, ·) views of the buffers: a copy would double the peak memory and the time
-    return g_rot.transpose(2, 0, 1), g_pos.transpose(2, 0, 1)
+    return g_rot.transpose(2, 1, 0), g_pos.transpose(2, 1, 0)
+
+
+@lru_cache(maxsize=64)
+def _levels(
+    parents: tuple[int, ...],
+) -> tuple[NDArray[np.int64], list[tuple[NDArray[np.int64], NDArray[np.int64]]]]:
+    """The roots, and per depth below them the joints and their parents (topological order)."""
+    depth = np.zeros(len(parents), dtype=np.int64)
+    for j, p in enumerate(parents):
+        depth[j] = 0 if p < 0 else depth[p] + 1
+    par = np.asarray(parents, dtype=np.int64)
+    levels = []
+    for d in range(1, int(depth.max(initial=0)) + 1):
+        joints = np.flatnonzero(depth == d)
+        levels.append((joints, par[joints]))
+    return np.flatnonzero(depth == 0), levels
 
 
 def _compose(a: NDArray[np.float64], b: NDArray[np.float64], out: NDArray[np.float64]) -> None:
-    """Hamilton product of component-major quaternions (4, F) into ``out`` (4, F)."""
+    """Hamilton product of component-major quaternions (4, ...) into ``out`` (4, ...)."""
     aw, ax, ay, az = a
     bw, bx, by, bz = b
     out[0] = aw * bw - ax * bx - ay * by - az * bz
@@ -73,7 +95,8 @@ def _compose(a: NDArray[np.float64], b: NDArray[np.float64], out: NDArray[np.flo
 
 
 def rotate_component_major(q: NDArray[np.float64], v: NDArray[np.float64], out: NDArray[np.float64]) -> None:
-    """Rotate component-major vectors ``v`` (3, F) or (3, 1) by quaternions ``q`` (4, F) into ``out``."""
+    """Rotate component-major vectors ``v`` (3, ...) by quaternions ``q`` (4, ...) into ``out`` (3, ...);
+    the trailing shapes broadcast ((3, F) or (3, 1) by (4, F); (3, k, 1) by (4, k, F))."""
     w, ux, uy, uz = q
     vx, vy, vz = v
     tx = 2.0 * (uy * vz - uz * vy)
