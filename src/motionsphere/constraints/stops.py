@@ -408,6 +408,41 @@ def constrained(
             j = _PILOT * k // samples
             record(np.arange(ns), np.full(ns, k), depth[j])
         todo = grid[~on_pilot]
+        parts, iters = _refinement(max(int((first <= samples).sum()), 1), 1.0 / (samples * tol), batched)
+        lo = np.zeros(ns)
+        hi = np.ones(ns)
+        left = np.full(ns, iters)  # refinement iterations each bracket still needs
+        q = samples // _PILOT if samples % _PILOT == 0 else 0
+        hit = np.flatnonzero(first <= samples)
+        if batched and q and iters and hit.size and hit.size * (q * parts + todo.size) <= _ROW_BUDGET:
+            # rows the pilot stopped: the sweep's samples before the pilot's bracket and the first
+            # refinement of that bracket (split into q · parts) in one call; the bracket holds the
+            # stop unless an earlier sample violates (thin contacts)
+            cells = q * parts
+            b_lo, b_hi = (first[hit] - q) / samples, first[hit] / samples
+            i = np.arange(1, cells)
+            inner = ((cells - i) * b_lo[:, None] + i * b_hi[:, None]) / cells  # (h, cells - 1)
+            s = np.concatenate((np.broadcast_to(todo / samples, (hit.size, todo.size)), inner), axis=1)
+            valid = np.ones(s.shape, dtype=bool)
+            valid[:, : todo.size] = todo < (first[hit] - q)[:, None]  # the sweep before the bracket
+            rows = np.repeat(hit, s.shape[1])[valid.reshape(-1)]
+            d = np.full((*s.shape, len(cons.labels)), -np.inf)
+            d[valid] = cons.measure(edited(rows, s[valid]), ends[0][rows])[0] - base[rows]
+            bad = (d > 0).any(axis=2)
+            early, late = bad[:, : todo.size], bad[:, todo.size :]
+            e = np.argmax(early, axis=1) if todo.size else np.zeros(hit.size, dtype=np.int64)
+            tunnelled = early.any(axis=1)  # an earlier sweep sample violates: its cell holds the stop
+            h = np.flatnonzero(tunnelled)
+            first[hit[h]], label[hit[h]] = todo[e[h]], np.argmax(d[h, e[h]], axis=1)
+            h = np.flatnonzero(~tunnelled)
+            found = late[h].any(axis=1)
+            at = np.where(found, np.argmax(late[h], axis=1), cells - 1)  # the first violating split point
+            r = hit[h]
+            lo[r] = np.where(at > 0, inner[h, at - 1], b_lo[h])
+            hi[r] = np.where(found, inner[h, np.minimum(at, cells - 2)], b_hi[h])
+            label[r[found]] = np.argmax(d[h[found], todo.size + at[found]], axis=1)
+            left[r] = iters - 1
+            first[r] = -1  # bracketed and refined once already
         while todo.size:
             pending = np.flatnonzero(first > todo[0])
             if not pending.size:
@@ -422,23 +457,28 @@ def constrained(
                 record(rows, k, cons.measure(edited(rows, k / samples), ends[0][rows])[0])
 
         # refinement of each bracket ((first - 1) / samples, first / samples] to tol
+        swept = np.flatnonzero((first >= 1) & (first <= samples))
+        lo[swept] = (first[swept] - 1) / samples
+        hi[swept] = first[swept] / samples
         active = np.flatnonzero(first <= samples)
-        lo = (first[active] - 1) / samples
-        hi = first[active] / samples
-        parts, iters = _refinement(active.size, 1.0 / (samples * tol), batched)
         j = np.arange(1, parts)
-        for _ in range(iters if active.size else 0):
-            points = ((parts - j) * lo[:, None] + j * hi[:, None]) / parts  # (a, parts - 1)
-            rows = np.repeat(active, j.size)
+        while True:
+            act = active[left[active] > 0]
+            if not act.size:
+                break
+            points = ((parts - j) * lo[act, None] + j * hi[act, None]) / parts  # (a, parts - 1)
+            rows = np.repeat(act, j.size)
             d = cons.measure(edited(rows, points.reshape(-1)), ends[0][rows])[0] - base[rows]
-            bad = (d > 0).any(axis=1).reshape(active.size, j.size)
-            hit = bad.any(axis=1)
+            bad = (d > 0).any(axis=1).reshape(act.size, j.size)
+            found = bad.any(axis=1)
             at = np.argmax(bad, axis=1)  # the first violating point, where one violates
-            lab = np.argmax(d.reshape(active.size, j.size, -1)[np.arange(active.size), at], axis=1)
-            new_lo = np.where(at > 0, points[np.arange(active.size), at - 1], lo)
-            lo = np.where(hit, new_lo, points[:, -1])
-            hi = np.where(hit, points[np.arange(active.size), at], hi)
-            label[active[hit]] = lab[hit]
+            lab = np.argmax(d.reshape(act.size, j.size, -1)[np.arange(act.size), at], axis=1)
+            new_lo = np.where(at > 0, points[np.arange(act.size), at - 1], lo[act])
+            lo[act] = np.where(found, new_lo, points[:, -1])
+            hi[act] = np.where(found, points[np.arange(act.size), at], hi[act])
+            label[act[found]] = lab[found]
+            left[act] -= 1
+        lo = lo[active]
         frac[sub[active]] = lo
         for r in active:
             reasons[sub[r]] = cons.labels[label[r]]
