@@ -1,0 +1,127 @@
+"""Screenshots of the editor for docs/editor/: FK, IK, props, keyframes, the Motion-Sphere panel, ops.
+
+Run: ``.venv/bin/python scripts/editor_gallery.py [--out docs/editor]``
+
+The editor runs on the embedded boxing hook in this process and Debian's headless chromium shows it;
+each picture is set up through the editor's own state (the same calls its controls make), then the
+matching tab of the control panel is opened and the page is captured.
+"""
+
+from __future__ import annotations
+
+import argparse
+import socket
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"]
+VIEWPORT = {"width": 1280, "height": 800}
+SENSED = ROOT.parent / "shared" / "data" / "openia-unit-motions" / "right-arm" / "RHS_UM05.txt"
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path, default=ROOT / "docs" / "editor")
+    args = ap.parse_args()
+    args.out.mkdir(parents=True, exist_ok=True)
+
+    from motionsphere.editor.app import EditorApp
+    from playwright.sync_api import sync_playwright
+
+    tmp = Path(tempfile.mkdtemp(prefix="editor-gallery-"))
+    app = EditorApp(port=free_port(), autosave_dir=tmp / "autosave", export_dir=tmp, library=tmp / "lib.db")
+    try:
+        with sync_playwright() as p:
+            browser = p.chromium.launch(executable_path="/usr/bin/chromium", args=ARGS)
+            page = browser.new_context(viewport=VIEWPORT).new_page()
+            page.goto(f"http://127.0.0.1:{app.port}")
+            page.get_by_text("Reach target", exact=True).wait_for(timeout=60000)
+            while not app.clients:
+                time.sleep(0.05)
+            ui = next(iter(app.clients.values()))
+            s = ui.state
+            page.wait_for_timeout(1500)
+            for close in page.locator(".mantine-Notification-closeButton").all():
+                close.click()
+
+            def shot(name: str, tab: str) -> None:
+                page.get_by_role("tab", name=tab, exact=True).click()
+                page.wait_for_timeout(1200)
+                page.screenshot(path=str(args.out / f"{name}.png"))
+                print("wrote", args.out / f"{name}.png")
+
+            def redraw() -> None:
+                with s.lock:
+                    ui.refresh(full=True)
+
+            # IK: the right hand pulled 30 cm forward and up at the hook's peak; too far, so the
+            # closest valid pose and the "not reached" line
+            peak = int(np.argmax(s.motion.global_positions[:, 4, 0]))
+            s.set_frame(peak)
+            ui.set_mode("ik")
+            hand = s.motion.global_positions[peak, 4]
+            with s.lock:
+                s.reach("r_hand", hand + [0.30, 0.05, 0.15])
+                ui.refresh(full=True)
+                ui._reach_hint("r_hand")
+            shot("ik", "Pose")
+
+            # FK: the left forearm selected, its flexion set with the DoF sliders
+            ui.set_mode("fk")
+            ui.select("l_lower_arm")
+            s.set_dofs({"flexion": 110.0})
+            redraw()
+            shot("fk", "Pose")
+
+            # props: a target sphere the hand touches (green), a bar the body does not touch
+            ui.set_mode("ik")
+            ui.select("r_upper_arm")
+            with s.lock:
+                hand = s.motion.global_positions[peak, 4]
+                sphere = s.add_prop("sphere", hand + [0.12, 0.0, 0.0])
+                s.reach("r_hand", sphere.center)
+                s.add_prop("bar", hand + [0.1, -0.45, 0.3])
+            redraw()
+            shot("props", "Props")
+
+            # keyframes: keys at the start, the peak and the end; the marks on the timeline
+            for f in (0, peak, s.num_frames - 1):
+                s.capture_key(f)
+            s.set_frame(peak)
+            redraw()
+            shot("keyframes", "Keys")
+
+            # the Motion-Sphere panel on the authors' sensed right hook (RHS_UM05): the forearm's
+            # sphere, its hinge arc (KCA), the sensed trajectory leaving it, the validation list
+            import motionsphere as ms
+
+            with s.lock:
+                s.props = []
+                s.load_motion(ms.load(SENSED, fps=60), SENSED)
+                ui.select("r_lower_arm")
+                s.set_frame(60)
+                ui.refresh(full=True)
+            cam = ui.client.camera
+            cam.position, cam.look_at = (2.1, 0.1, 0.7), (0.0, -0.85, 0.95)
+            shot("sphere", "Sphere")
+
+            if page.get_by_role("tab", name="Ops", exact=True).count():
+                shot("ops", "Ops")
+            shot("file", "File")
+            browser.close()
+    finally:
+        app.stop()
+
+
+if __name__ == "__main__":
+    main()
