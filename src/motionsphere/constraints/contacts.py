@@ -381,6 +381,17 @@ class ContactReport:
         return "\n".join(lines)
 
 
+def check_contact_tol(contact_tol: Any) -> float:
+    """``contact_tol`` as a finite distance >= 0 [m]; MotionValueError otherwise."""
+    try:
+        tol = float(contact_tol)
+    except (TypeError, ValueError):
+        raise MotionValueError(f"contact_tol must be a distance [m], got {contact_tol!r}") from None
+    if not np.isfinite(tol) or tol < 0:
+        raise MotionValueError(f"contact_tol must be a finite distance >= 0 [m], got {contact_tol!r}")
+    return tol
+
+
 def check_contacts(
     motion: Motion,
     props: Iterable[Any] = (),
@@ -409,12 +420,7 @@ def check_contacts(
     -------
     ContactReport
     """
-    try:
-        tol = float(contact_tol)
-    except (TypeError, ValueError):
-        raise MotionValueError(f"contact_tol must be a distance [m], got {contact_tol!r}") from None
-    if not np.isfinite(tol) or tol < 0:
-        raise MotionValueError(f"contact_tol must be a finite distance >= 0 [m], got {contact_tol!r}")
+    tol = check_contact_tol(contact_tol)
     scene = CollisionScene.build(motion, props, model=model, allowance=allowance)
     m = scene.measure(motion)
     ia, ib = scene.allowance.checked

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -43,7 +44,15 @@ from ..errors import InvalidJointName, MotionValueError
 from ..humanoid import Humanoid
 from ..motion import Motion
 from .body import Allowance
-from .contacts import CollisionScene, ContactReport, check_contacts, frame_runs, prop_gaps, self_gaps
+from .contacts import (
+    CollisionScene,
+    ContactReport,
+    check_contact_tol,
+    check_contacts,
+    frame_runs,
+    prop_gaps,
+    self_gaps,
+)
 from .props import Ground
 
 __all__ = [
@@ -79,7 +88,8 @@ class StopReport:
         The constraint that stopped each frame: ``"self-collision a × b"``, ``"prop 'id' × segment"``
         or ``"ground × segment"``; None where the edit went through.
     contacts : ContactReport
-        Contacts of the resulting motion (``contacts.touching[prop_id]`` colours the props).
+        Contacts of the resulting motion (``contacts.touching[prop_id]`` colours the props);
+        measured when first asked for.
     samples : int
         Sweep samples used (see the module docstring).
     """
@@ -87,8 +97,14 @@ class StopReport:
     fraction: Array
     stopped: NDArray[np.bool_]
     reasons: tuple[str | None, ...]
-    contacts: ContactReport
+    _contacts: ContactReport | Callable[[], ContactReport]
     samples: int = 0
+
+    @cached_property
+    def contacts(self) -> ContactReport:
+        """Contacts of the resulting motion (measured on first use)."""
+        c = self._contacts
+        return c() if callable(c) else c
 
     @property
     def stopped_frames(self) -> NDArray[np.int64]:
@@ -353,6 +369,7 @@ def constrained(
         raise MotionValueError(
             f"edit_fn must be callable (motion, s) -> Motion, got {type(edit_fn).__name__}"
         )
+    contact_tol = check_contact_tol(contact_tol)
     scene = CollisionScene.build(motion, props, model=model, allowance=allowance)
     cons = _Constraints(scene, bool(self_collision), bool(ground))
     n = motion.num_frames
@@ -482,10 +499,16 @@ def constrained(
         frac[sub[active]] = lo
         for r in active:
             reasons[sub[r]] = cons.labels[label[r]]
-    result = m1 if np.all(frac == 1.0) and not batched else _call(edit_fn, motion, frac)
-    contacts = check_contacts(
-        result, scene.props, model=model, contact_tol=contact_tol, allowance=scene.allowance
-    )
+    if not np.all(frac == 1.0):
+        result = _call(edit_fn, motion, frac)
+    else:  # the full edit, already made (batched: the rows at s = 1, copied off the stack)
+        result = every[np.arange(n) + n * (fr.size - 1)] if batched else m1
+
+    def contacts() -> ContactReport:
+        return check_contacts(
+            result, scene.props, model=model, contact_tol=contact_tol, allowance=scene.allowance
+        )
+
     return result, StopReport(frac, frac < 1.0, tuple(reasons), contacts, samples)
 
 
@@ -650,9 +673,10 @@ def reach_constrained(
     w = float(options.get("weight", 1.0))
     goal = cur + w * (tgt - cur)
     in_contact = np.zeros(len(idx), dtype=bool)
-    for p in rep.contacts.props:
-        if not isinstance(p, Ground):
-            in_contact |= _inside(p, goal) & rep.contacts.touching[p.id][idx]
+    if rep.stopped[idx].any():
+        for p in rep.contacts.props:
+            if not isinstance(p, Ground):
+                in_contact |= _inside(p, goal) & rep.contacts.touching[p.id][idx]
     return out, np.where(rep.stopped[idx], in_contact, reached), rep
 
 
