@@ -48,7 +48,7 @@ class OpsPanel:
             self.speed = gui.add_dropdown("New speed", (*RESAMPLE_SPEEDS, _FACTOR), initial_value="fast")
             self.speed_factor = gui.add_number("Speed factor", 1.25, min=0.05, max=20.0, step=0.05)
             self.change_speed = gui.add_button("Change speed", hint="2 = twice as fast (half the frames)")
-        with gui.add_folder("Library motion"):
+        with gui.add_folder("Join or blend"):
             self.other = gui.add_dropdown("Library motion", (NO_MOTION,))
             self.refresh_library = gui.add_button("Refresh library list")
             self.blend_frames = gui.add_number("Blend frames", 10, min=0, step=1)
