@@ -419,9 +419,12 @@ def _resolve_model(motion: Motion, model: Humanoid | None) -> Humanoid:
     return _default_model(variant, height, "head" in motion.skeleton)
 
 
-@lru_cache(maxsize=16)
 def _default_limits(model: Humanoid) -> JointLimits:
-    return JointLimits.from_humanoid(model)
+    """The model's JointLimits, built once per model and shared with the FK edits' ``"humanoid"``
+    limits (``edit.fk.resolve_limits``): a scenario that reaches and turns joints builds one."""
+    from ..edit.fk import resolve_limits  # edit/ builds on this module: imported when used
+
+    return resolve_limits("humanoid", model)
 
 
 def _resolve_limits(limits: Any, model: Humanoid) -> Any:
