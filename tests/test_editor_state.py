@@ -481,3 +481,22 @@ def test_recovered_tab_replays_library_steps(lib_state, tmp_path, hook):
     assert back is not None and back.session_step == 1 and back.session.can_undo
     assert back.library.path == lib_state.library.path
     assert np.array_equal(back.motion.local_rotations, lib_state.motion.local_rotations)
+
+
+def test_keys_past_the_new_end_are_dropped(state):
+    for f in (0, 40, 80):
+        state.capture_key(f)
+    state.trim(0, 60)
+    assert state.keys == [0, 40] and "dropped" in state.message
+
+
+def test_load_library_opens_an_entry_as_its_base(lib_state):
+    from motionsphere.library import UnknownMotion
+
+    lib_state.load_library("library:back")
+    assert str(lib_state.session.source) == "library:back" and lib_state.base_library_id() == "back"
+    with pytest.raises(MotionValueError, match="choose a library motion"):
+        lib_state.load_library("(none)")
+    with pytest.raises(UnknownMotion, match="'bak'"):
+        lib_state.load_library("bak")
+    assert lib_state.base_library_id() == "back"

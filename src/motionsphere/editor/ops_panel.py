@@ -51,6 +51,7 @@ class OpsPanel:
         with gui.add_folder("Join or blend"):
             self.other = gui.add_dropdown("Library motion", (NO_MOTION,))
             self.refresh_library = gui.add_button("Refresh library list")
+            self.open_other = gui.add_button("Open it for editing", hint="a new session on that motion")
             self.blend_frames = gui.add_number("Blend frames", 10, min=0, step=1)
             self.join = gui.add_button("Join after this motion")
             self.weight = gui.add_slider("Blend weight", 0.0, 1.0, 0.05, 0.5)
@@ -163,6 +164,7 @@ def wire(ui: ClientUI, ops: OpsPanel, save: SavePanel) -> None:
         "click",
     )
     ui._on(ops.refresh_library, refresh_library, "click")
+    ui._on(ops.open_other, lambda e: ui._reloaded(lambda: s.load_library(ops.other.value)), "click")
     ui._on(save.save_library, save_library, "click")
     ui._on(save.save_scenario, save_scenario, "click")
     ui._guarded(refresh_library)()

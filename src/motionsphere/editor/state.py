@@ -129,7 +129,7 @@ class EditorLibrary:
         if lib is None:
             from ..library import UnknownMotion
 
-            raise UnknownMotion(f"{self.path}: no motion with id {id!r} (the library is empty)")
+            raise UnknownMotion(f"{self.path}: no motion with id {id!r} (there is no library file yet)")
         return lib.get(id)
 
     def close(self) -> None:
@@ -355,9 +355,10 @@ class EditorState:
 
     def load_library(self, id: str) -> None:
         """Edit the library's motion ``id`` (a new session; its source is ``library:<id>``)."""
-        id = str(id).removeprefix(_LIBRARY).strip()
+        ref = self._library_ref(id)
+        id = ref[len(_LIBRARY) :]
         motion = self._need_library().get(id)
-        self.load_motion(motion, _LIBRARY + id)
+        self.load_motion(motion, ref)
         self.message = f"loaded library:{id} ({motion.num_frames} frames)"
 
     def load_upload(self, name: str, content: bytes) -> None:
@@ -786,7 +787,12 @@ class EditorState:
         with self.lock:
             before = self.session.motion.num_frames
             motion = self.apply(op, **params)
-            self.message = f"{message}: {before} → {motion.num_frames} frames"
+            n = motion.num_frames
+            self.message = f"{message}: {before} → {n} frames"
+            if any(k >= n for k in self.keys):  # keys past the new end mean nothing any more
+                self.keys = [k for k in self.keys if k < n]
+                self.speeds = {}
+                self.message += f" (keys past frame {n - 1} dropped)"
             self.save_settings()
             return motion
 
@@ -873,7 +879,7 @@ class EditorState:
         lib = None if self._library is None else self._library.open()
         base = self.session.base
         src = str(self.session.source or "")
-        lid = src[len(_LIBRARY) :] if src.startswith(_LIBRARY) else base.metadata.get("library_id")
+        lid = base.metadata.get("library_id") or (src[len(_LIBRARY) :] if src.startswith(_LIBRARY) else None)
         if lib is None or not isinstance(lid, str) or lid not in lib:
             return None
         return lid if lib.entry(lid).content_hash == content_hash(base) else None
