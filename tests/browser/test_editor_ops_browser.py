@@ -77,6 +77,7 @@ def test_duplicate_a_chunk_in_the_ops_tab(tab):
     ]
     tab.page.get_by_text(f"{s.num_frames} frames", exact=True).wait_for(timeout=5000)
     assert tab.ui.panels.frame.max == s.num_frames - 1
+    assert tab.ui.panels.ops.trim_stop.value == s.num_frames  # the range boxes follow the new end
     tab.click("Undo")
     tab.wait_until(lambda: s.num_frames == 81, what="undo of the duplicate")
 
@@ -153,3 +154,17 @@ def test_save_to_library_and_as_scenario_from_the_file_tab(tab):
     np.testing.assert_allclose(result.motion.local_rotations, s.motion.local_rotations, atol=1e-9, rtol=0)
     tab.click("Save as scenario")  # no overwrite unless ticked
     tab.page.get_by_text(re.compile("tick Overwrite")).first.wait_for(timeout=5000)
+
+
+def test_open_a_library_motion_for_editing(tab):
+    ops_tab(tab)
+    s = tab.state
+    tab.choose("Library motion", "back")
+    tab.wait_until(lambda: tab.ui.panels.ops.other.value == "back", what="'back' chosen")
+    tab.settle(300)
+    tab.click("Open it for editing")
+    tab.wait_until(lambda: str(s.session.source) == "library:back", what="library:back opened")
+    tab.settle()
+    assert s.session_step == 0 and s.base_library_id() == "back"
+    tab.tab("File")
+    tab.page.get_by_text("library:back").first.wait_for(timeout=5000)

@@ -30,6 +30,7 @@ class OpsPanel:
 
     def __init__(self, gui: Any, state: EditorState) -> None:
         n = state.num_frames
+        self._frames = n
         self.readout = gui.add_markdown("")
         with gui.add_folder("Trim"):
             self.trim_start = gui.add_number("Trim start", 0, min=0, step=1)
@@ -59,8 +60,14 @@ class OpsPanel:
             self.blend = gui.add_button("Blend with it")
 
     def sync(self, state: EditorState) -> None:
+        """Show the frame count; when it changed, the range boxes follow (stop = the new end)."""
         n = state.num_frames
         self.readout.content = f"**{n} frames** (0..{n - 1}); ranges are [start, stop), stop excluded"
+        if n != self._frames:
+            self._frames = n
+            self.trim_stop.value = n
+            for box in (self.trim_start, self.dup_start, self.dup_stop):
+                box.value = min(int(box.value), n)
 
     def set_library(self, ids: list[str]) -> None:
         """Show the library's ids in the dropdown (keeping the chosen one if it is still there)."""
@@ -127,7 +134,9 @@ def wire(ui: ClientUI, ops: OpsPanel, save: SavePanel) -> None:
             path = s.save_scenario(
                 ui.app.export_dir / f"{name}.yaml", overwrite=bool(ui.panels.export_overwrite.value)
             )
-            save.readout.content = f"saved scenario **{path}**"
+            uses = s.library is not None and "library:" in path.read_text("utf-8")
+            hint = f"; replay with library {s.library.path}" if uses and s.library is not None else ""
+            save.readout.content = f"saved scenario **{path}**{hint}"
             ui.panels.status.content = ui.status_text()
 
     ui._on(
