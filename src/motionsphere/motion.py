@@ -220,14 +220,20 @@ class Motion:
         rot = self.local_rotations[key]
         if rot.shape[0] == 0:
             raise MotionValueError(f"frame selection {key!r} is empty")
-        out = Motion(
-            self.skeleton,
-            self.fps,
-            self.root_positions[key],
-            rot,
-            None if self.joint_translations is None else self.joint_translations[key],
-            self.metadata,
-        )
+        # frames of a valid motion are valid: no second validation, only read-only arrays
+        out = object.__new__(Motion)
+        fields = {
+            "skeleton": self.skeleton,
+            "fps": self.fps,
+            "root_positions": frozen_array(self.root_positions[key]),
+            "local_rotations": frozen_array(rot),
+            "joint_translations": None
+            if self.joint_translations is None
+            else frozen_array(self.joint_translations[key]),
+            "metadata": self.metadata,
+        }
+        for name, value in fields.items():
+            object.__setattr__(out, name, value)
         if "_fk" in self.__dict__:
             g_rot, g_pos = self._fk
             sliced = (g_rot[key], g_pos[key])
