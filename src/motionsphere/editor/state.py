@@ -56,6 +56,7 @@ __all__ = [
     "EditorLibrary",
     "EditorState",
     "ReachResult",
+    "parse_tag_text",
     "writable_extensions",
 ]
 
