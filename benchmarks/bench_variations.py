@@ -1,7 +1,8 @@
 """Benchmark variations per second for a 200-frame scenario: serial, a local process pool, and a
 Dask LocalCluster with 1 and 2 workers, all in one run.
 
-Run: ``.venv/bin/python benchmarks/bench_variations.py [-n 96] [--profile]``
+Run: ``.venv/bin/python benchmarks/bench_variations.py [-n 96] [--profile] [--quick]``
+(``--quick``: only the serial run and the local pool.)
 
 The scenario is ``tests/data/variations/hook_200.yaml`` (the authors' right hook RHS_UM05 brought
 inside the joint limits, cut at the hit, its hit moved onto a target sphere with a constrained
@@ -84,6 +85,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("-n", type=int, default=96, help="variations per timed run")
     ap.add_argument("--profile", action="store_true", help="print where a serial run spends its time")
+    ap.add_argument("--quick", action="store_true", help="serial and local pool only")
     args = ap.parse_args(argv)
     if not DATA_ROOT.is_dir():
         print(f"needs the OpenIA unit motions at {DATA_ROOT}", file=sys.stderr)
@@ -113,11 +115,13 @@ def main(argv: list[str] | None = None) -> int:
             timed(sweep, 8, folder / "warm-pool", executor=pool, batch_size=1)
             name = "local pool, 2 processes"
             rates[name], compute[name] = timed(sweep, args.n, folder / "pool", executor=pool)
-        t0 = time.perf_counter()
-        rate_cold, _ = timed(sweep, args.n, folder / "pool-cold", workers=2)
-        cold = f"(with the pool's start-up: {rate_cold:.1f}/s, {time.perf_counter() - t0:.1f} s)"
+        cold = "(pool start-up not timed: --quick)"
+        if not args.quick:
+            t0 = time.perf_counter()
+            rate_cold, _ = timed(sweep, args.n, folder / "pool-cold", workers=2)
+            cold = f"(with the pool's start-up: {rate_cold:.1f}/s, {time.perf_counter() - t0:.1f} s)"
 
-        for k in (1, 2):
+        for k in () if args.quick else (1, 2):
             with LocalCluster(n_workers=k, threads_per_worker=1, processes=True, dashboard_address=None,
                               silence_logs=logging.ERROR) as cluster:  # fmt: skip
                 timed(sweep, 4 * k, folder / f"warm-dask{k}", scheduler=cluster, batch_size=1)
@@ -133,9 +137,13 @@ def main(argv: list[str] | None = None) -> int:
         print("(compute ms: one variation's run inside its worker; busy: how much of the run the "
               "workers spent computing)")
         print(cold)
-        scaling = rates["dask LocalCluster, 2 workers"] / (2 * rates["dask LocalCluster, 1 worker"])
         best = max(rates.values())
-        print(f"\nscaling 1 -> 2 Dask workers: {100 * scaling:.0f} % (goal >= {100 * GOAL_SCALING:.0f} %)")
+        if args.quick:
+            print("\nscaling 1 -> 2 Dask workers: not measured (--quick)")
+        else:
+            scaling = rates["dask LocalCluster, 2 workers"] / (2 * rates["dask LocalCluster, 1 worker"])
+            goal = f"(goal >= {100 * GOAL_SCALING:.0f} %)"
+            print(f"\nscaling 1 -> 2 Dask workers: {100 * scaling:.0f} % {goal}")
         print(f"best rate: {best:.1f} variations/s (goal >= {GOAL_RATE:.0f}); per variation "
               f"{1000 / base:.1f} ms of one core")  # fmt: skip
         if args.profile:
