@@ -174,6 +174,12 @@ class Motion:
         return self._fk[1]
 
     @cached_property
+    def _memo(self) -> dict[Any, Any]:
+        """Results of pure functions of this motion, kept by the functions that made them (the
+        contact report of :func:`motionsphere.constraints.check_contacts`...)."""
+        return {}
+
+    @cached_property
     def end_site_positions(self) -> NDArray[np.float64]:
         """World position of every end site per frame (F, E, 3) [m]."""
         sk = self.skeleton
