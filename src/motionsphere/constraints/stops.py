@@ -281,6 +281,31 @@ def _rows_by_calls(edit_fn: EditFn, motion: Motion) -> RowsFn:
     return rows
 
 
+def _gather(made: Sequence[tuple[NDArray[np.int64], Array, Motion]], frac: Array) -> Motion | None:
+    """The motion whose frame ``f`` is the evaluated row of frame ``f`` at fraction ``frac[f]``
+    (copied off the batches ``made`` of (frames, fractions, rows)); None if one was not evaluated."""
+    frames = np.concatenate([f for f, _, _ in made])
+    s = np.concatenate([x for _, x, _ in made])
+    batch = np.repeat(np.arange(len(made)), [len(f) for f, _, _ in made])
+    at = np.concatenate([np.arange(len(f)) for f, _, _ in made])
+    values, code = np.unique(np.concatenate((s, frac)), return_inverse=True)
+    key = frames * values.size + code[: s.size]
+    want = np.arange(frac.size) * values.size + code[s.size :]
+    order = np.argsort(key, kind="stable")
+    pos = np.minimum(np.searchsorted(key[order], want), key.size - 1)
+    src = order[pos]
+    if not np.array_equal(key[src], want):
+        return None
+    pieces, where = [], []
+    for b in np.unique(batch[src]):
+        sel = np.flatnonzero(batch[src] == b)
+        pieces.append(made[b][2][at[src[sel]]])
+        where.append(sel)
+    out = pieces[0] if len(pieces) == 1 else _stack(pieces)
+    perm = np.concatenate(where)
+    return out if np.array_equal(perm, np.arange(frac.size)) else out[np.argsort(perm)]
+
+
 def _changed(a: Motion, b: Motion) -> NDArray[np.bool_]:
     ch = np.any(a.local_rotations != b.local_rotations, axis=(1, 2))
     ch |= np.any(a.root_positions != b.root_positions, axis=1)
@@ -379,6 +404,7 @@ def constrained(
     if batched:  # every frame at s = 0 and 1, and at the pilot's fractions when that is not too many rows
         fr = pilot_s if pilot_s.size * n <= _PILOT_ROWS else np.array([0.0, 1.0])
         every = _call_rows(rows_fn, motion, np.tile(np.arange(n), fr.size), np.repeat(fr, n))
+        made = [(np.tile(np.arange(n), fr.size), np.repeat(fr, n), every)]  # rows evaluated: (f, s, rows)
         m0, m1 = every[:n], every[-n:]
     else:
         m0 = _call(edit_fn, motion, np.zeros(n))
@@ -391,7 +417,10 @@ def constrained(
         ns = sub.size
 
         def edited(rows: NDArray[np.int64], s: Array) -> Motion:
-            return _call_rows(rows_fn, motion, sub[rows], s)
+            out = _call_rows(rows_fn, motion, sub[rows], s)
+            if batched:
+                made.append((sub[rows], s, out))
+            return out
 
         # pilot: how far the capsule ends travel, to size the sweep's grid (its depths are reused)
         if batched and fr.size == pilot_s.size:
@@ -499,10 +528,12 @@ def constrained(
         frac[sub[active]] = lo
         for r in active:
             reasons[sub[r]] = cons.labels[label[r]]
-    if not np.all(frac == 1.0):
-        result = _call(edit_fn, motion, frac)
-    else:  # the full edit, already made (batched: the rows at s = 1, copied off the stack)
-        result = every[np.arange(n) + n * (fr.size - 1)] if batched else m1
+    if batched:  # every frame's row at its fraction was made during the search
+        result = _gather(made, frac)
+        if result is None:  # pragma: no cover - the search evaluates every final fraction
+            result = _call(edit_fn, motion, frac)
+    else:
+        result = m1 if np.all(frac == 1.0) else _call(edit_fn, motion, frac)
 
     def contacts() -> ContactReport:
         return check_contacts(
@@ -645,6 +676,9 @@ def reach_constrained(
     pole = options.get("pole")
     poles = None if pole is None else np.broadcast_to(ik._as_points(pole, len(idx), "pole"), (len(idx), 3))
 
+    full = np.zeros(len(idx), dtype=bool)  # the reached flags of the full edit (s = 1), per selected frame
+    full_known = np.zeros(len(idx), dtype=bool)
+
     def rows(frames: NDArray[np.int64], s: Array) -> Motion:
         part, k = motion[frames], pos[frames]
         r = np.flatnonzero(k >= 0)
@@ -653,7 +687,10 @@ def reach_constrained(
         kr = k[r]
         opts = options if poles is None else {**options, "pole": poles[kr]}
         goal = cur[kr] + s[r, None] * (tgt[kr] - cur[kr])
-        return ik.reach(part, effector, goal, frames=r, model=model, **opts)[0]
+        out, hit = ik.reach(part, effector, goal, frames=r, model=model, **opts)
+        one = s[r] == 1.0
+        full[kr[one]], full_known[kr[one]] = hit[one], True
+        return out
 
     out, rep = constrained(
         edit,
@@ -668,6 +705,8 @@ def reach_constrained(
         edit_rows=rows,
     )
     reached = solved.get(rep.fraction.tobytes())
+    if reached is None and full_known[~rep.stopped[idx]].all():
+        reached = full  # where it did not stop, the edit is the full one; elsewhere in_contact decides
     if reached is None:
         _, reached = ik.reach(motion, effector, targets_at(rep.fraction), frames=idx, model=model, **options)
     w = float(options.get("weight", 1.0))
