@@ -124,3 +124,28 @@ def test_edit_rows_must_return_one_frame_per_row(body):
 
     with pytest.raises(MotionValueError, match="one frame per row"):
         stops.constrained(edit, motion, props=[sphere], edit_rows=lambda frames, s: motion)
+
+
+def test_thigh_turned_into_the_hand_over_frames(monkeypatch, knee_lift):
+    from motionsphere.edit import set_dofs
+
+    start, on_thigh = knee_lift
+    near, _ = reach(start, "r_hand", on_thigh + [0.05, -0.05, 0.14])  # the hand just above the thigh
+    low = set_dofs(near, "l_upper_leg", {"flexion": 40}, degrees=True)[np.zeros(6, dtype=int)]
+    angles = np.radians(np.linspace(50, 90, 6))
+    a, b = _both(
+        monkeypatch, lambda: stops.rotate_joint_constrained(low, "l_upper_leg", "flexion", angles)[1]
+    )
+    _agree(a, b)
+    assert all(r.startswith("self-collision") for r in a.reasons if r is not None)
+
+
+def test_a_long_motion_is_searched_in_two_batched_steps(monkeypatch, knee_lift):
+    """More frames than one batched pilot call holds: s = 0 and 1 first, then the pilot on the
+    frames the edit changes."""
+    start, on_thigh = knee_lift
+    motion = start[np.zeros(stops._PILOT_ROWS // (stops._PILOT + 1) + 10, dtype=int)]
+    frames = np.arange(100, 106)
+    a, b = _both(monkeypatch, lambda: stops.reach_constrained(motion, "r_hand", on_thigh, frames=frames)[2])
+    _agree(a, b)
+    assert a.stopped[frames].all() and not np.delete(a.stopped, frames).any()
