@@ -18,8 +18,13 @@ the result is the edit at fraction ``s[f]`` (rotate a joint by ``s·angle``, rea
 
 Only the frames the edit changes are checked. With ``edit_rows`` — the same edit evaluated on
 chosen (frame, fraction) rows, frames may repeat — every stage is one call of the edit and one of
-the contact kernel on the stacked rows (at most ``_ROW_BUDGET`` rows a call) instead of one call on
-the whole motion per sample: the reach, rotate and displacement edits below supply it.
+the contact kernel on the stacked rows (at most ``_ROW_BUDGET`` rows a call, ``_PILOT_ROWS`` for the
+pilot) instead of one call on the whole motion per sample: the pilot runs on every frame at once,
+the sweep's samples before a pilot's bracket go with the bracket's first split, the refinement
+splits each bracket into as many parts as a call-cost model finds cheapest, the self pairs of
+segments that did not move are not measured, and the result is assembled from the rows evaluated
+at the stop fractions (bitwise the edit there). The reach, rotate and displacement edits below
+supply ``edit_rows``; a search with it stops where the one-call-per-sample search does, to ``tol``.
 
 A constraint is *violated* when a penetration gets deeper than it was at ``s = 0`` (so motions that
 already penetrate — real mocap does, see :func:`~.contacts.check_contacts` — can still be edited, but
