@@ -303,3 +303,21 @@ def test_cli_check(tmp_path, data_root, capsys):
     assert "ok" in capsys.readouterr().out
     assert main(["scenario", "check", str(EXAMPLES / "two_targets_bar.yaml")]) == 2  # motions not found
     assert "not found" in capsys.readouterr().err
+
+
+def test_cli_runs_and_checks_a_scenario_on_library_motions(tmp_path, data_root, capsys):
+    lib = tmp_path / "lib.sqlite"
+    with ms.Library(lib) as library:
+        library.add(data_root / "right-arm" / "RHS_UM05.txt")
+    sc = write(
+        tmp_path,
+        "scenario: from the library\nmotion: library:RHS_UM05\n"
+        "steps:\n  - op: duplicate\n    params: {start: 10, stop: 30}\n",
+    )
+    out = tmp_path / "double.bvh"
+    assert main(["scenario", "run", str(sc), "-o", str(out), "--library", str(lib)]) in (0, 1)
+    assert ms.load(out).num_frames == 104 + 20
+    assert main(["scenario", "check", str(sc), "--library", str(lib)]) == 0
+    missing = write(tmp_path, "scenario: x\nmotion: library:RHS_UM99\nsteps: []\n", "m.yaml")
+    assert main(["scenario", "check", str(missing), "--library", str(lib)]) == 2
+    assert "RHS_UM99" in capsys.readouterr().err

@@ -129,7 +129,7 @@ class EditorPage:
         self.page.get_by_role("button", name=text, exact=True).click()
 
     def tab(self, name: str) -> None:
-        self.page.get_by_role("tab", name=name).click()
+        self.page.get_by_role("tab", name=name, exact=True).click()
         self.page.wait_for_timeout(200)
 
     def choose(self, label: str, option: str) -> None:

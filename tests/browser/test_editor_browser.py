@@ -6,6 +6,8 @@ camera the page reports); GUI controls are clicked and typed into like a user do
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -16,6 +18,7 @@ from motionsphere.editor.props_view import IDLE_RGB, TOUCHED_RGB
 pytestmark = pytest.mark.browser
 
 HAND = 4  # r_hand
+DATA = Path(__file__).resolve().parents[3] / "shared" / "data"
 
 
 def _near(img: np.ndarray, rgb, tol: int = 40) -> np.ndarray:
@@ -208,7 +211,26 @@ def test_reload_restores_the_tab(tab):
         lambda: next((c for c in tab.app.clients if c not in before), None), 30, "the reload"
     )
     tab.page.get_by_text("restored this tab", exact=False).wait_for(timeout=15000)
-    ui = tab.app.clients[cid]
+    ui = tab.ui = tab.app.clients[cid]  # the reloaded page is this tab's UI from now on
     assert ui.tab == tab_id and ui.state is state
     assert ui.state.motion is motion and ui.state.frame == 38 and ui.state.keys == [38]
     assert ui.state.session.can_undo
+
+
+def test_sphere_panel_lists_violations_and_a_click_jumps_to_the_frame(tab):
+    sensed = ms.load(DATA / "openia-unit-motions" / "right-arm" / "RHS_UM05.txt", fps=60)
+    with tab.state.lock:
+        tab.state.load_motion(sensed, "RHS_UM05.txt")
+        tab.ui.select("r_lower_arm")
+        tab.ui.refresh(full=True)
+    tab.tab("Sphere")
+    report = tab.state.validation()
+    start, stop = report.bones["r_lower_arm"].runs[0]
+    label = f"r_lower_arm: frames {start}–{stop - 1} outside its area"
+    button = tab.page.get_by_role("button", name=label, exact=False).first
+    button.wait_for(timeout=15000)
+    assert tab.state.frame != start
+    button.click()
+    tab.wait_until(lambda: tab.state.frame == start, what=f"the jump to frame {start}")
+    tab.page.get_by_text("Motion-Sphere of r_lower_arm", exact=False).wait_for(timeout=15000)
+    assert tab.ui.sphere is not None

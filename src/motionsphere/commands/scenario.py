@@ -12,6 +12,14 @@ DataRoot = Annotated[
     Path | None,
     typer.Option("--data-root", help="Folder relative motion paths are also looked for in."),
 ]
+LibraryPath = Annotated[
+    Path | None,
+    typer.Option(
+        "--library",
+        "-L",
+        help="Library for library:<id> motions (default: the user's library, when there is one).",
+    ),
+]
 Overrides = Annotated[
     list[str] | None,
     typer.Option(
@@ -36,6 +44,17 @@ def _overrides(items: list[str] | None) -> dict[str, Any]:
     return out
 
 
+def _library(path: Path | None) -> Any:
+    """The library named on the command line, else the user's default one if it exists, else None."""
+    from ..library import Library, default_library_path
+
+    if path is None:
+        path = default_library_path()
+        if not path.exists():
+            return None
+    return Library(path, create=False)
+
+
 def register(app: typer.Typer) -> None:
     """Add ``scenario run`` and ``scenario check`` to ``app``."""
     group = typer.Typer(no_args_is_help=True, help="Run or check scenario files (YAML).")
@@ -55,11 +74,13 @@ def register(app: typer.Typer) -> None:
         overwrite: Annotated[bool, typer.Option(help="Replace existing output files.")] = False,
         as_json: Annotated[bool, typer.Option("--json", help="Print the report as JSON.")] = False,
         set_: Overrides = None,
+        library: LibraryPath = None,
     ) -> None:
         """Run a scenario; write the motion (and report). Exit code 1 when a check fails."""
         from ..scenario import Output, run_scenario
 
-        result = run_scenario(file, data_root=data_root, overrides=_overrides(set_))
+        lib = _library(library)
+        result = run_scenario(file, data_root=data_root, library=lib, overrides=_overrides(set_))
         if out is not None or report is not None:
             items = [Output(str(out), "motion")] if out is not None else []
             items += [Output(str(report), "report")] if report is not None else []
@@ -77,6 +98,7 @@ def register(app: typer.Typer) -> None:
         file: Annotated[Path, typer.Argument(help="A scenario file (YAML).")],
         data_root: DataRoot = None,
         set_: Overrides = None,
+        library: LibraryPath = None,
     ) -> None:
         """Validate a scenario file without running it; also checks that its motions can be found."""
         from ..edit.session import MotionSources
@@ -87,8 +109,12 @@ def register(app: typer.Typer) -> None:
         base = sc.source.parent if sc.source is not None else None
         src = MotionSources(base_dir=base, data_root=data_root)
         refs = [m.ref for m in sc.motions.values()] + ([] if sc.motion in sc.motions else [sc.motion])
+        lib = _library(library) if any(r.startswith("library:") for r in refs) else None
         for ref in refs:
             if ref.startswith("library:"):
+                if lib is None:
+                    raise MotionValueError(f"{file}: motion {ref!r} needs a library: give --library PATH")
+                lib.entry(ref[len("library:") :])  # an unknown id is an error naming close ones
                 continue
             if not any(p.is_file() for p in src.candidates(ref)):
                 tried = ", ".join(str(p) for p in src.candidates(ref))

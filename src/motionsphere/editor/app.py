@@ -412,12 +412,12 @@ class ClientUI:
             for run in r.runs:
                 items.append(
                     (
-                        f"{bone}: frames {run[0]}–{run[-1]} outside its area ({r.max_excursion_deg:.0f}°)",
+                        f"{bone}: frames {run[0]}–{run[1] - 1} outside its area ({r.max_excursion_deg:.0f}°)",
                         run[0],
                     )
                 )
             for run in r.twist_runs:
-                items.append((f"{bone}: twist frames {run[0]}–{run[-1]}", run[0]))
+                items.append((f"{bone}: twist frames {run[0]}–{run[1] - 1}", run[0]))  # runs are half-open
         failed = report.failed_checks
         if failed:
             lines.append("position checks failing: " + ", ".join(failed))

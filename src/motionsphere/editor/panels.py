@@ -152,7 +152,7 @@ class Panels:
     def set_key_marks(self, keys: list[int]) -> None:
         from viser._messages import GuiSliderMark
 
-        marks = tuple(GuiSliderMark(value=float(k), label=None) for k in keys) or None
+        marks = tuple(GuiSliderMark(value=float(k), label=str(k)) for k in keys) or None
         try:
             self.frame._marks = marks
         except Exception:  # noqa: BLE001 - marks are cosmetic
