@@ -68,10 +68,11 @@ def main() -> None:
     ap.add_argument("--moves", type=int, default=200)
     args = ap.parse_args()
 
+    from playwright.sync_api import sync_playwright
+
     import motionsphere as ms
     from motionsphere.demo import boxing_hook
     from motionsphere.editor.app import EditorApp
-    from playwright.sync_api import sync_playwright
 
     motion = ms.resample(boxing_hook(), args.frames)
     frame = int(np.argmax(motion.global_positions[:, motion.skeleton.index("r_hand"), 0]))
@@ -89,11 +90,11 @@ def main() -> None:
                 before = set(app.clients)
                 t0 = time.perf_counter()
                 page.goto(f"http://127.0.0.1:{app.port}")
-                cid = wait(lambda: [c for c in app.clients if c not in before])[0]
+                cid = wait(lambda before=before: [c for c in app.clients if c not in before])[0]
                 t_conn = time.perf_counter() - t0
                 page.get_by_text("Reach target", exact=True).wait_for(timeout=60000)
                 t_gui = time.perf_counter() - t0
-                wait(lambda: page.evaluate("document.querySelector('canvas') !== null"))
+                wait(lambda page=page: page.evaluate("document.querySelector('canvas') !== null"))
                 page.evaluate("new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
                 t_first = time.perf_counter() - t0
                 loads.append((t_conn, t_gui, t_first))
@@ -116,7 +117,8 @@ def main() -> None:
             handler = ui._gizmo_handler("r_hand")
             print(f"hand gizmo update -> new pose queued, {args.moves} moves (server):")
             results = {}
-            for scope, window in (("window with falloff", 15), ("window with falloff", 60), ("whole motion", 0)):
+            cases = (("window with falloff", 15), ("window with falloff", 60), ("whole motion", 0))
+            for scope, window in cases:
                 with state.lock:
                     state.scope, state.window = scope, max(window, 1)
                 path = hand_path(start, args.moves)
@@ -137,8 +139,8 @@ def main() -> None:
                 what = f"{scope} ±{window}" if window else scope
                 results[what] = took
                 print(f"  {what:24s} {stats(took)}")
-                print(f"  {'  edit alone (baseline)':24s} {stats(edit)}   "
-                      f"drawing adds {np.percentile(took, 50) - np.percentile(edit, 50):.2f} ms at p50")  # fmt: skip
+                extra = np.percentile(took, 50) - np.percentile(edit, 50)
+                print(f"  {'  edit alone (baseline)':24s} {stats(edit)}   drawing adds {extra:.2f} ms at p50")
 
             # a real drag in the page: the editor's own timings of what the browser sent
             with state.lock:

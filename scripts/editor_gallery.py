@@ -35,8 +35,9 @@ def main() -> None:
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
 
-    from motionsphere.editor.app import EditorApp
     from playwright.sync_api import sync_playwright
+
+    from motionsphere.editor.app import EditorApp
 
     tmp = Path(tempfile.mkdtemp(prefix="editor-gallery-"))
     app = EditorApp(port=free_port(), autosave_dir=tmp / "autosave", export_dir=tmp, library=tmp / "lib.db")

@@ -15,5 +15,5 @@ python3 -m venv .venv
 # every optional format and renderer is tested, so every extra is installed (pufbx builds from source)
 .venv/bin/python -m pip install --quiet -e ".[test,gltf,fbx,plots,editor,distributed]"
 
-.venv/bin/ruff check src tests benchmarks
+.venv/bin/ruff check src tests benchmarks scripts examples
 .venv/bin/python -m pytest "$@"
