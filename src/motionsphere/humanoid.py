@@ -14,7 +14,7 @@ import re
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
-from functools import cache, cached_property
+from functools import cache, cached_property, lru_cache
 from importlib import resources
 from pathlib import Path
 
@@ -298,16 +298,42 @@ def humanoid(
         raise MotionValueError(f"height must be a number [m], got {height!r}") from None
     if not np.isfinite(height) or not 0.3 <= height <= 3.0:
         raise MotionValueError(f"height must be between 0.3 and 3.0 m, got {height!r}")
-    cfg_path = "" if config is None else str(config)
+    return _cached_humanoid(variant, height, bool(head), "" if config is None else str(config))
+
+
+@lru_cache(maxsize=64)
+def _cached_humanoid(variant: str, height: float, head: bool, cfg_path: str) -> Humanoid:
+    """The humanoid of checked arguments, built once per process (a Humanoid is immutable).
+
+    Keyed like :func:`_read_config`, which reads a config file once per process too.
+    """
     cfg = _read_config(cfg_path)
     where = cfg_path or "humanoid.toml"
     try:
-        return _build(cfg, variant, height, head, where)
+        return _build(cfg, variant, height, head, where, _joint_specs(cfg_path, head))
     except KeyError as e:
         raise FormatError(f"missing entry {e.args[0]!r}", path=where) from None
 
 
-def _build(cfg: dict, variant: str, height: float, head: bool, where: str) -> Humanoid:
+@lru_cache(maxsize=8)
+def _joint_specs(cfg_path: str, head: bool) -> tuple[JointSpec, ...]:
+    """The JointSpecs of a config (they do not depend on the variant or height), in segment order.
+
+    Shared by every humanoid of that config, so caches keyed on ``Humanoid.joints`` (the joint
+    limits) serve all body sizes.
+    """
+    where = cfg_path or "humanoid.toml"
+    try:
+        joints = _read_config(cfg_path)["joints"]
+    except KeyError as e:
+        raise FormatError(f"missing entry {e.args[0]!r}", path=where) from None
+    names = SEGMENTS + (("head",) if head else ())
+    return tuple(_joint_spec(joints, n, where) for n in names)
+
+
+def _build(
+    cfg: dict, variant: str, height: float, head: bool, where: str, joints: tuple[JointSpec, ...]
+) -> Humanoid:
     anthro = cfg["anthropometry"][variant]
     if "like" in anthro:
         anthro = cfg["anthropometry"][anthro["like"]]
@@ -365,8 +391,6 @@ def _build(cfg: dict, variant: str, height: float, head: bool, where: str) -> Hu
         np.array(tip_joints, dtype=np.int64),
         np.array([tips[names[i]] for i in tip_joints], dtype=float).reshape(-1, 3),
     )
-
-    joints = tuple(_joint_spec(cfg["joints"], n, where) for n in names)
 
     def bone(n: str) -> tuple[float, float, float]:
         kids = [c for c in names if _PARENTS[c] == n and c != "head"]

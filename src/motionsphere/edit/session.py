@@ -15,7 +15,9 @@ import inspect
 import io
 import json
 import math
+import threading
 import warnings
+from collections import OrderedDict
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -336,24 +338,72 @@ class MotionSources:
         tried = self.candidates(ref)
         for path in tried:
             if path.is_file():
-                from ..io import load
-
-                return _on_rig_of(load(path, **dict(self.load_options)), current)
+                return _file_motion(path, self.load_options, current)
         raise MotionValueError(
             f"{what} {ref!r} not found (tried {', '.join(str(p) for p in tried)}); give a path relative "
             "to the scenario or the data root, library:<id>, or a motion name"
         )
 
 
-def _on_rig_of(motion: Motion, current: Motion | None) -> Motion:
-    """``motion`` on the same humanoid as ``current`` (mapped with ``to_humanoid`` when needed)."""
+def _on_rig_of(motion: Motion, current: Motion | None, *, cache: bool = False) -> Motion:
+    """``motion`` on the same humanoid as ``current`` (mapped with ``to_humanoid`` when needed).
+
+    With ``cache`` (a motion that :func:`_file_motion` keeps) the mapped motion is kept too, keyed
+    on the motion and the target humanoid objects (both immutable, hashed by identity).
+    """
     if current is None or motion.skeleton.same_hierarchy(current.skeleton):
         if current is None or np.allclose(motion.skeleton.offsets, current.skeleton.offsets, atol=1e-9):
             return motion
     from ..kinematics.retarget import to_humanoid
     from .fk import humanoid_of
 
-    return to_humanoid(motion, model=humanoid_of(current))
+    model = humanoid_of(current)
+    if not cache:
+        return to_humanoid(motion, model=model)
+    return _remember(_MAPPED, (motion, model), lambda: to_humanoid(motion, model=model))
+
+
+#: Per-process caches of source motions: read files, and those motions mapped onto a humanoid.
+#: Small and bounded (least recently used dropped); the values are immutable Motions.
+_LOADED: OrderedDict[tuple, Motion] = OrderedDict()
+_MAPPED: OrderedDict[tuple, Motion] = OrderedDict()
+_CACHE_SIZE = 8
+_CACHE_LOCK = threading.Lock()
+
+
+def _remember(cache: OrderedDict, key: tuple, make: Callable[[], Motion]) -> Motion:
+    """``cache[key]``, made by ``make()`` when missing (then the oldest entry beyond
+    ``_CACHE_SIZE`` is dropped)."""
+    with _CACHE_LOCK:
+        if key in cache:
+            cache.move_to_end(key)
+            return cache[key]
+    value = make()
+    with _CACHE_LOCK:
+        cache[key] = value
+        while len(cache) > _CACHE_SIZE:
+            cache.popitem(last=False)
+    return value
+
+
+def _file_motion(path: Path, options: Mapping[str, Any], current: Motion | None) -> Motion:
+    """The motion of a file (``load(path, **options)``), on the rig of ``current``.
+
+    Read once per process while the file keeps its modification time and size: the key is the
+    resolved path, ``st_mtime_ns``, ``st_size`` and the load options (not cached when an option
+    value is unhashable).
+    """
+    from ..io import load
+
+    opts = dict(options)
+    try:
+        st = path.stat()
+        key = (str(path.resolve()), st.st_mtime_ns, st.st_size, tuple(sorted(opts.items())))
+        hash(key)
+    except (OSError, TypeError):
+        return _on_rig_of(load(path, **opts), current)
+    motion = _remember(_LOADED, key, lambda: load(path, **opts))
+    return _on_rig_of(motion, current, cache=True)
 
 
 def _sources(sources: MotionSources | None) -> MotionSources:

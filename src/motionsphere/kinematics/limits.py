@@ -61,7 +61,7 @@ import math
 import warnings
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
@@ -1019,7 +1019,9 @@ class JointLimits:
             For DoF this model cannot express: swing axes not perpendicular to the bone or to each
             other, a swing range that does not contain 0 or exceeds ±180°, three swing DoF.
         """
-        return cls(model.skeleton.names, tuple(_limit_from_spec(spec) for spec in model.joints))
+        if cls is not JointLimits:
+            return cls(model.skeleton.names, tuple(_limit_from_spec(spec) for spec in model.joints))
+        return _humanoid_limits(model.skeleton.names, model.joints)
 
     @classmethod
     def from_euler_ranges(
@@ -1265,3 +1267,14 @@ def _limit_from_spec(spec: JointSpec) -> JointLimit:
         return JointLimit.cone(b, a1, a2, (*h1, *h2), twist_range, twist_axis=twist_axis)
     except MotionValueError as e:
         raise MotionValueError(f"joint {name!r}: {e}") from None
+
+
+@lru_cache(maxsize=32)
+def _humanoid_limits(names: tuple[str, ...], joints: tuple[JointSpec, ...]) -> JointLimits:
+    """:meth:`JointLimits.from_humanoid`, built once per joint set.
+
+    JointSpecs hash by identity and are immutable; humanoids of one config share theirs
+    (``humanoid._joint_specs``), so every body size reuses one JointLimits (and its lazily built
+    kernels). The key holds the specs, so their ids are never reused while cached.
+    """
+    return JointLimits(names, tuple(_limit_from_spec(spec) for spec in joints))

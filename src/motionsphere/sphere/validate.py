@@ -414,6 +414,26 @@ def _check_options(tolerance_deg: Any, min_run: Any, checks: Any, thresholds: An
     return math.radians(tol), tol, int(min_run), checks, th
 
 
+def _regions(model: Humanoid, mode: str) -> Mapping[str, Region]:
+    """``regions_for(model, mode=mode)``, built once per joint set (read-only).
+
+    The regions depend only on the segment names and the JointSpecs (their bone axes and, through
+    ``JointLimits.from_humanoid``, their limits), which humanoids of one config share whatever
+    their size; the key holds the (immutable, identity-hashed) specs.
+    """
+    key = (model.skeleton.names, model.joints, mode)
+    found = _REGIONS.get(key)
+    if found is None:
+        found = MappingProxyType(regions_for(model, mode=mode))
+        if len(_REGIONS) >= 16:
+            _REGIONS.clear()
+        _REGIONS[key] = found
+    return found
+
+
+_REGIONS: dict[tuple, Mapping[str, Region]] = {}
+
+
 def validate(
     motion: Motion,
     *,
@@ -462,7 +482,7 @@ def validate(
     """
     tol, tol_deg, min_run, checks, th = _check_options(tolerance_deg, min_run, checks, thresholds)
     motion, model = humanoid_motion(motion, model)
-    regions = regions_for(model, mode=mode)
+    regions = _regions(model, mode)
     bones = rotation_reports(
         motion, model, regions, tolerance=tol, min_run=min_run, calibration=calibration, checks=checks
     )
