@@ -128,9 +128,9 @@ class ScenarioResult:
             )
         report = None
         if validate:
-            from ..sphere import validate as run_validation
+            from ..sphere.validate import _validate
 
-            report = run_validation(motion, props=scenario.props, model=model)
+            report = _validate(motion, props=scenario.props, model=model, contacts=contacts)
         return cls(
             scenario=scenario,
             motion=motion,

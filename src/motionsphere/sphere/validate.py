@@ -280,13 +280,10 @@ def _bone_report(
     check_sphere: bool,
 ) -> BoneReport:
     n = outside.shape[0]
-    if check_sphere:
-        mask, runs = metrics.runs_of(outside > tol + _ROUND_OFF, min_run)
-    else:
-        mask, runs = np.zeros(n, dtype=bool), []
+    mask, runs = _runs(outside > tol + _ROUND_OFF, min_run) if check_sphere else (np.zeros(n, dtype=bool), [])
     frames = np.flatnonzero(mask)
     if twist_excess is not None:
-        tmask, truns = metrics.runs_of(twist_excess > tol + _ROUND_OFF, min_run)
+        tmask, truns = _runs(twist_excess > tol + _ROUND_OFF, min_run)
     else:
         tmask, truns = np.zeros(n, dtype=bool), []
     tframes = np.flatnonzero(tmask)
@@ -307,6 +304,13 @@ def _bone_report(
         outside_deg=np.degrees(outside),
         twist_excess_deg=np.zeros(n) if twist_excess is None else np.degrees(twist_excess),
     )
+
+
+def _runs(above: NDArray[np.bool_], min_run: int) -> tuple[NDArray[np.bool_], list[tuple[int, int]]]:
+    """``metrics.runs_of(above, min_run)``; a mask with no True (the usual case) returned at once."""
+    if not above.any():
+        return np.zeros(above.shape[0], dtype=bool), []
+    return metrics.runs_of(above, min_run)
 
 
 def rotation_reports(
@@ -348,9 +352,18 @@ def rotation_reports(
 
 
 def position_reports(
-    motion: Motion, model: Humanoid, checks: Iterable[str], props: tuple, thresholds: Mapping[str, Any]
+    motion: Motion,
+    model: Humanoid,
+    checks: Iterable[str],
+    props: tuple,
+    thresholds: Mapping[str, Any],
+    *,
+    contacts: Any = None,
 ) -> tuple[dict[str, dict[str, Any]], dict[str, str]]:
-    """The position checks asked for, and the ones that could not run."""
+    """The position checks asked for, and the ones that could not run.
+
+    ``contacts``: ``check_contacts(motion, props, model=model)`` when the caller has it already.
+    """
     checks = tuple(checks)
     th = thresholds
     out: dict[str, dict[str, Any]] = {}
@@ -372,7 +385,7 @@ def position_reports(
     if "self" in checks or "props" in checks:
         from ..constraints import check_contacts  # constraints builds on edit/, imported on use
 
-        report = check_contacts(motion, props, model=model)
+        report = check_contacts(motion, props, model=model) if contacts is None else contacts
         if "self" in checks:
             out["self"] = metrics.self_penetration(report, float(th["self_depth_m"]))
         if "props" in checks:
@@ -480,13 +493,37 @@ def validate(
     MotionValueError
         For a motion not on the humanoid, or bad options.
     """
+    return _validate(
+        motion, tolerance_deg=tolerance_deg, min_run=min_run, calibration=calibration, mode=mode,
+        props=props, model=model, checks=checks, thresholds=thresholds,
+    )  # fmt: skip
+
+
+def _validate(
+    motion: Motion,
+    *,
+    tolerance_deg: float = 2.0,
+    min_run: int = 1,
+    calibration: str | int = "rest",
+    mode: str = "limits",
+    props: Iterable[Any] = (),
+    model: Humanoid | None = None,
+    checks: Iterable[str] = CHECKS,
+    thresholds: Mapping[str, float | None] | None = None,
+    contacts: Any = None,
+) -> ValidationReport:
+    """:func:`validate`, reusing ``contacts`` (``check_contacts(motion, props, model=model)`` of
+    this very motion, props and model) when given; ignored when the motion has to be mapped."""
     tol, tol_deg, min_run, checks, th = _check_options(tolerance_deg, min_run, checks, thresholds)
+    given = motion
     motion, model = humanoid_motion(motion, model)
+    if motion is not given:
+        contacts = None
     regions = _regions(model, mode)
     bones = rotation_reports(
         motion, model, regions, tolerance=tol, min_run=min_run, calibration=calibration, checks=checks
     )
-    position, skipped = position_reports(motion, model, checks, tuple(props), th)
+    position, skipped = position_reports(motion, model, checks, tuple(props), th, contacts=contacts)
     ok = all(r.ok for r in bones.values()) and all(v.get("ok", True) for v in position.values())
     options = {
         "tolerance_deg": tol_deg,
