@@ -71,6 +71,7 @@ class BodyView:
         self._scene = scene
         self._on_click = on_click
         self._nodes: dict[str, Any] = {}
+        self._posed: dict[str, tuple[tuple[float, ...], tuple[float, ...]]] = {}  # what the page shows
         self.model: Humanoid | None = None
         self.selected: str | None = None
         self.build(model)
@@ -80,6 +81,7 @@ class BodyView:
         for h in self._nodes.values():
             h.remove()
         self._nodes.clear()
+        self._posed.clear()
         self.model = model
         names = model.skeleton.names
         for j, cap in enumerate(model.capsules):
@@ -120,15 +122,21 @@ class BodyView:
         return tuple(f"/body/{n}" for n in self._nodes)
 
     def pose(self, motion: Motion, frame: int) -> None:
-        """Put every segment where it is at ``frame`` (global joint positions and rotations)."""
+        """Put every segment where it is at ``frame`` (global joint positions and rotations).
+
+        Only segments whose pose changed are sent (a hand drag moves one arm, not the body).
+        """
         one = motion[frame]
         pos = one.global_positions[0]
         rot = one.global_rotations[0]
         for j, name in enumerate(one.skeleton.names):
             h = self._nodes.get(name)
-            if h is not None:
-                h.position = tuple(float(x) for x in pos[j])
-                h.wxyz = tuple(float(x) for x in rot[j])
+            if h is None:
+                continue
+            p, q = tuple(float(x) for x in pos[j]), tuple(float(x) for x in rot[j])
+            if self._posed.get(name) != (p, q):
+                h.position, h.wxyz = p, q
+                self._posed[name] = (p, q)
 
     def select(self, segment: str | None) -> None:
         """Highlight ``segment`` (``None``: nothing)."""
@@ -146,6 +154,7 @@ class BodyView:
         for h in self._nodes.values():
             h.remove()
         self._nodes.clear()
+        self._posed.clear()
 
 
 def _merge(*parts: tuple[NDArray, NDArray]) -> tuple[NDArray[np.float32], NDArray[np.int32]]:
