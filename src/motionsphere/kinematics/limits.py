@@ -388,6 +388,9 @@ def _kernel_cone(w, x, y, z, P: _ConeParams, want_violation):
     phi_c, dphi = _clamp_circular(phi, P.tlo, P.tspan)
     c1, c2, dist = _cone_swing_target(th1, th2, alpha, P, shape)
     inside = (dist <= INSIDE_TOL) & (dphi <= INSIDE_TOL)
+    if inside.all():  # the usual case: nothing to rebuild, the input comes back unchanged
+        out = (w.copy(), x.copy(), y.copy(), z.copy())
+        return out, (np.zeros(shape) if want_violation else None)
     # rebuild exp(c1 a1 + c2 a2) ⊗ exp(φ σ b), at most π - POLE_MARGIN of swing
     r = np.hypot(c1, c2)
     cap = math.pi - POLE_MARGIN
