@@ -483,11 +483,24 @@ def test_recovered_tab_replays_library_steps(lib_state, tmp_path, hook):
     assert np.array_equal(back.motion.local_rotations, lib_state.motion.local_rotations)
 
 
-def test_keys_past_the_new_end_are_dropped(state):
+def _key_poses(state) -> np.ndarray:
+    return state.motion.local_rotations[state.keys]
+
+
+def test_keys_follow_their_poses_through_trim_duplicate_and_speed(state):
     for f in (0, 40, 80):
         state.capture_key(f)
-    state.trim(0, 60)
-    assert state.keys == [0, 40] and "dropped" in state.message
+    poses = _key_poses(state)
+    state.trim(10, 81)  # the key at 0 is cut away; the others shift with their frames
+    assert state.keys == [30, 70] and "1 key(s) cut away" in state.message
+    np.testing.assert_array_equal(_key_poses(state), poses[1:])
+    state.duplicate(5, 25, times=2)  # 40 frames inserted before both keys
+    assert state.keys == [70, 110]
+    np.testing.assert_array_equal(_key_poses(state), poses[1:])
+    n = state.num_frames
+    state.change_speed(2.0)  # half the frames: keys at the same instant of the movement
+    m = state.num_frames
+    assert state.keys == [round(k * (m - 1) / (n - 1)) for k in (70, 110)]
 
 
 def test_load_library_opens_an_entry_as_its_base(lib_state):

@@ -22,7 +22,7 @@ from __future__ import annotations
 import json
 import tempfile
 import threading
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -783,31 +783,45 @@ class EditorState:
 
     # --- whole-motion operations (the Ops tab) --------------------------------------------------------
 
-    def _op(self, op: str, message: str, **params: Any) -> Motion:
-        """Record ``op`` as one step and say what it did (errors change nothing: they come first)."""
+    def _op(
+        self, op: str, message: str, remap: Callable[[int, int], int | None] | None = None, **params: Any
+    ) -> Motion:
+        """Record ``op`` as one step and say what it did (errors change nothing: they come first).
+
+        ``remap(key, frames_after)`` says where a key frame's pose went (``None``: cut away); by
+        default keys stay where they are, and those past the new end are dropped.
+        """
         with self.lock:
             before = self.session.motion.num_frames
             motion = self.apply(op, **params)
             n = motion.num_frames
             self.message = f"{message}: {before} → {n} frames"
-            if any(k >= n for k in self.keys):  # keys past the new end mean nothing any more
-                self.keys = [k for k in self.keys if k < n]
+            moved = [remap(k, n) if remap is not None else k for k in self.keys]
+            kept = sorted({k for k in moved if k is not None and 0 <= k < n})
+            if len(kept) < len(self.keys):
+                self.message += f" ({len(self.keys) - len(kept)} key(s) cut away)"
+            if len(kept) != len(self.keys):
                 self.speeds = {}
-                self.message += f" (keys past frame {n - 1} dropped)"
+            self.keys = kept
             self.save_settings()
             return motion
 
     def trim(self, start: int, stop: int) -> Motion:
         """Keep frames ``[start, stop)`` (0-based, ``stop`` excluded)."""
-        return self._op("trim", f"trimmed to [{int(start)}, {int(stop)})", start=int(start), stop=int(stop))
+        a, b = int(start), int(stop)
+        return self._op(
+            "trim", f"trimmed to [{a}, {b})", lambda k, n: k - a if a <= k < b else None, start=a, stop=b
+        )
 
     def duplicate(self, start: int, stop: int, times: int = 1, pingpong: bool = False) -> Motion:
         """Play the chunk ``[start, stop)`` ``times`` more times right after itself (``pingpong``:
         back and forth)."""
         how = " back and forth" if pingpong else ""
+        a, b, t = int(start), int(stop), int(times)
         return self._op(
             "duplicate",
-            f"repeated [{int(start)}, {int(stop)}) {int(times)}×{how}",
+            f"repeated [{a}, {b}) {t}×{how}",
+            lambda k, n: k if k < b else k + (b - a) * t,  # keys after the chunk move with their poses
             start=int(start),
             stop=int(stop),
             times=int(times),
@@ -834,7 +848,13 @@ class EditorState:
             speed = float(speed)
             if not (np.isfinite(speed) and speed > 0):
                 raise MotionValueError(f"speed must be a positive factor, got {speed!r}")
-        return self._op("resample", f"speed {speed}", speed=speed)
+        before = self.num_frames
+        return self._op(
+            "resample",
+            f"speed {speed}",
+            lambda k, n: round(k * (n - 1) / max(before - 1, 1)),  # the same instant of the movement
+            speed=speed,
+        )
 
     def join_library(self, id: str, blend_frames: int = 0) -> Motion:
         """Append the library's motion ``id``, placed where this one ends, blended over
