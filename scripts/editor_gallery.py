@@ -102,6 +102,12 @@ def main() -> None:
             redraw()
             shot("keyframes", "Keys")
 
+            # ops: the hook's punch duplicated (a single tap becomes a double tap), one undoable step
+            s.duplicate(20, peak + 8)
+            redraw()
+            shot("ops", "Ops")
+            shot("file", "File")
+
             # the Motion-Sphere panel on the authors' sensed right hook (RHS_UM05): the forearm's
             # sphere, its hinge arc (KCA), the sensed trajectory leaving it, the validation list
             import motionsphere as ms
@@ -116,9 +122,6 @@ def main() -> None:
             cam.position, cam.look_at = (2.1, 0.1, 0.7), (0.0, -0.85, 0.95)
             shot("sphere", "Sphere")
 
-            if page.get_by_role("tab", name="Ops", exact=True).count():
-                shot("ops", "Ops")
-            shot("file", "File")
             browser.close()
     finally:
         app.stop()
