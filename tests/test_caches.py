@@ -103,3 +103,42 @@ def test_a_source_mapped_onto_another_body_is_kept_per_body(tmp_path) -> None:
     on_tall = sources.resolve("clip.bvh", tall)
     assert on_tall is not on_small
     assert np.allclose(on_tall.skeleton.offsets, tall.skeleton.offsets)
+
+
+def _reach_pose(model, target):
+    from motionsphere.kinematics.ik import reach
+
+    rest = model.rest_motion(6)
+    rot = np.array(rest.local_rotations)
+    rot[:, model.skeleton.index("r_upper_arm")] = [0.9659258, 0.0, -0.2588190, 0.0]  # arm forward 30°
+    motion = rest.replace(local_rotations=rot)
+    return motion, reach(motion, "r_hand", target)
+
+
+def test_ik_rig_constants_are_kept_per_rig_not_shared_between_bodies() -> None:
+    from motionsphere.kinematics.ik import _rig_constants_cached
+
+    target = np.array([0.35, -0.2, 1.15])
+    small, tall = humanoid("female", 1.58), humanoid("male", 1.93)
+    _, (a, _) = _reach_pose(small, target)
+    _, (b, _) = _reach_pose(tall, target)
+    _, (a2, _) = _reach_pose(small, target)
+    assert np.array_equal(a.local_rotations, a2.local_rotations)
+    assert not np.allclose(a.local_rotations, b.local_rotations)
+    _rig_constants_cached.cache_clear()
+    _, (b2, _) = _reach_pose(tall, target)
+    assert np.array_equal(b.local_rotations, b2.local_rotations)
+    rig = _rig_constants_cached.cache_info()
+    assert rig.currsize >= 1
+
+
+def test_ik_with_per_frame_translations_matches_the_cached_rig() -> None:
+    model = humanoid("male", 1.77)
+    motion, (cached, hit) = _reach_pose(model, np.array([0.3, -0.25, 1.2]))
+    offsets = np.broadcast_to(model.skeleton.offsets, (motion.num_frames,) + model.skeleton.offsets.shape)
+    per_frame = motion.replace(joint_translations=np.array(offsets))
+    from motionsphere.kinematics.ik import reach
+
+    out, hit2 = reach(per_frame, "r_hand", np.array([0.3, -0.25, 1.2]))
+    assert np.array_equal(hit, hit2)
+    assert np.allclose(out.local_rotations, cached.local_rotations, atol=1e-12)

@@ -25,7 +25,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -561,6 +561,68 @@ def _hinge_model(o_b: Array, o_c: Array, h: Array) -> tuple[Array, Array, Array]
     return k, np.hypot(x, y), np.arctan2(y, x)
 
 
+class _Rig(NamedTuple):
+    """Constants of a limb's rig in :func:`_solve_limb`: scalars and (3,) vectors, or (n, ...)
+    when the motion has per-frame joint translations."""
+
+    k: Any  # [m²] d²(θ) = k + 2r·cos(θ − θ*)
+    r: Any  # [m²]
+    theta_star: Any  # [rad]
+    lo: Any  # [rad] the flexion range, on the rig's branch
+    hi: Any
+    d_max: Any  # [m] reachable distances
+    d_min: Any
+    project_mid: bool  # the mid joint's limit is not the rig's hinge: project the solved rotation
+    h_b: Array  # the hinge axis, broadcast like the bones
+    sigma: Array  # (..., 1) which side of the root->tip line the mid joint is on
+    scale: Any  # [m] limb length
+    w_bone: Array  # the rig's bend direction of the upper bone (unit, signed by sigma)
+
+
+def _rig_constants(o_b: Array, o_c: Array, h: Array, ch: _Chain, mid_limit: Any) -> _Rig:
+    """The :class:`_Rig` of bones ``o_b``, ``o_c`` (3,) or (n, 3) [m] about the hinge ``h``."""
+    k, r, theta_star = _hinge_model(o_b, o_c, h)
+    if np.any(r <= 1e-12 * k):
+        raise MotionValueError(f"the {ch.effector} chain cannot bend: its bones lie along the hinge axis")
+    flex_lo, flex_hi, project_mid = _flexion_range(ch, mid_limit)
+    lo = np.maximum(flex_lo, theta_star)
+    hi = np.minimum(flex_hi, theta_star + np.pi)
+    d_max = np.sqrt(np.maximum(k + 2.0 * r * np.cos(lo - theta_star), 0.0))
+    d_min = np.sqrt(np.maximum(k + 2.0 * r * np.cos(hi - theta_star), 0.0))
+    tip_ref = o_b + quat_apply(quat_from_axis_angle(h, theta_star + 0.5 * np.pi), o_c)
+    e_ref = tip_ref / _norm(tip_ref)[..., None]
+    w_ref = o_b - _dot(o_b, e_ref)[..., None] * e_ref
+    h_b = np.broadcast_to(h, np.shape(e_ref))
+    sigma = np.where(_dot(w_ref, _cross(h_b, e_ref)) >= 0.0, 1.0, -1.0)[..., None]
+    scale = _norm(o_b) + _norm(o_c)
+    w_bone = _cross(np.broadcast_to(h, np.shape(o_b)), o_b)
+    w_bone = sigma * w_bone / _norm(w_bone)[..., None]
+    return _Rig(k, r, theta_star, lo, hi, d_max, d_min, project_mid, h_b, sigma, scale, w_bone)
+
+
+@lru_cache(maxsize=64)
+def _rig_constants_cached(
+    o_b: bytes, o_c: bytes, h: bytes, effector: str, flex_lo: float, flex_hi: float, mid_limit: Any
+) -> _Rig:
+    """:func:`_rig_constants` of (3,) bones, once per rig: keyed on the vectors' bytes, the rig's
+    flexion range and the mid joint's (immutable, identity-hashed) JointLimit; arrays read-only."""
+    vec = [np.frombuffer(b, dtype=np.float64) for b in (o_b, o_c, h)]
+    ch = _Chain(effector, 0, 0, 0, vec[2], flex_lo, flex_hi, vec[2])
+    rig = _rig_constants(vec[0], vec[1], vec[2], ch, mid_limit)
+    for value in rig:
+        if isinstance(value, np.ndarray):
+            value.setflags(write=False)
+    return rig
+
+
+def _hashable(value: Any) -> bool:
+    try:
+        hash(value)
+    except TypeError:
+        return False
+    return True
+
+
 def _flexion_range(ch: _Chain, lim: Any) -> tuple[float, float, bool]:
     """The mid joint's flexion range [rad]: the rig's, narrowed by a hinge limit about the same axis.
 
@@ -626,20 +688,15 @@ def _solve_limb(
     target = c0 + weight * (targets - c0) if weight != 1.0 else np.broadcast_to(targets, (n, 3))
 
     # the rig's hinge: reachable distances and which side of the root->tip line the mid joint is on
-    k, r, theta_star = _hinge_model(o_b, o_c, h)
-    if np.any(r <= 1e-12 * k):
-        raise MotionValueError(f"the {ch.effector} chain cannot bend: its bones lie along the hinge axis")
-    flex_lo, flex_hi, project_mid = _flexion_range(ch, None if limits is None else limits[names[ch.mid]])
-    lo = np.maximum(flex_lo, theta_star)
-    hi = np.minimum(flex_hi, theta_star + np.pi)
-    d_max = np.sqrt(np.maximum(k + 2.0 * r * np.cos(lo - theta_star), 0.0))
-    d_min = np.sqrt(np.maximum(k + 2.0 * r * np.cos(hi - theta_star), 0.0))
-    tip_ref = o_b + quat_apply(quat_from_axis_angle(h, theta_star + 0.5 * np.pi), o_c)
-    e_ref = tip_ref / _norm(tip_ref)[..., None]
-    w_ref = o_b - _dot(o_b, e_ref)[..., None] * e_ref
-    h_b = np.broadcast_to(h, np.shape(e_ref))
-    sigma = np.where(_dot(w_ref, _cross(h_b, e_ref)) >= 0.0, 1.0, -1.0)[..., None]
-    scale = _norm(o_b) + _norm(o_c)
+    mid_limit = None if limits is None else limits[names[ch.mid]]
+    if np.ndim(o_b) == 1 and np.ndim(o_c) == 1 and _hashable(mid_limit):  # the skeleton's offsets
+        rig = _rig_constants_cached(
+            o_b.tobytes(), o_c.tobytes(), np.asarray(h, dtype=np.float64).tobytes(), ch.effector,
+            ch.flex_lo, ch.flex_hi, mid_limit,
+        )  # fmt: skip
+    else:
+        rig = _rig_constants(o_b, o_c, h, ch, mid_limit)
+    k, r, theta_star, lo, hi, d_max, d_min, project_mid, h_b, sigma, scale, w_bone = rig
 
     # the pole: a given point, else the current bend direction (defined even when straight)
     def fallback(rows: NDArray[np.int64]) -> Array:
@@ -651,8 +708,6 @@ def _solve_limb(
         # bends to (which alone defines it for a straight limb), carried along with the reach axis
         ac = c0 - a
         ac = ac / np.maximum(_norm(ac), 1e-300)[..., None]
-        w_bone = _cross(np.broadcast_to(h, np.shape(o_b)), o_b)
-        w_bone = sigma * w_bone / _norm(w_bone)[..., None]
         w0 = (b0 - a) + (0.1 * _norm(o_b))[..., None] * quat_apply(g_a0, w_bone)
         w0 = w0 - _dot(w0, ac)[..., None] * ac
         u, d_req = _reach_axes(a, target, w0, scale_n)
