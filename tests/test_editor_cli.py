@@ -68,6 +68,18 @@ def test_editor_serves_the_page_and_stops_on_ctrl_c(tmp_path, file):
             proc.kill()
 
 
+def test_editor_reader_options(tmp_path):
+    file = DATA / "openia-unit-motions" / "right-arm" / "RHS_UM05.txt"
+    proc = _editor(str(file), "-O", "fps=100", "--no-autosave", "--port", str(_free_port()))
+    try:
+        _address(proc)
+    finally:
+        proc.kill()
+    bad = _editor(str(file), "-O", "speed=3", "--port", str(_free_port()))
+    out, err = bad.communicate(timeout=60)
+    assert bad.returncode == 2 and "speed" in err and "Traceback" not in err
+
+
 def test_editor_on_a_missing_file_is_a_one_line_error(tmp_path):
     proc = _editor(str(tmp_path / "nope.bvh"), "--port", str(_free_port()))
     out, err = proc.communicate(timeout=60)

@@ -44,6 +44,10 @@ def register(app: typer.Typer) -> None:
                 "$MOTIONSPHERE_LIBRARY or the user's data folder."
             ),
         ] = None,
+        option: Annotated[
+            list[str] | None,
+            typer.Option("--option", "-O", help="Reader option KEY=VALUE (repeatable), e.g. -O fps=100."),
+        ] = None,
     ) -> None:
         """Open the editor in the browser: pose (FK/IK), keyframes, ops, props, Motion-Sphere, export."""
         try:
@@ -61,8 +65,9 @@ def register(app: typer.Typer) -> None:
             motion, source = on_humanoid(lib.get(file.removeprefix("library:"))), file
         elif file is not None:
             from .. import load
+            from ..cli import _parse_options
 
-            motion, source = on_humanoid(load(file)), str(Path(file).resolve())
+            motion, source = on_humanoid(load(file, **_parse_options(option))), str(Path(file).resolve())
         serve(
             motion,
             source=source,
