@@ -20,6 +20,7 @@ import warnings
 from collections import OrderedDict
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
@@ -56,9 +57,7 @@ class Operation:
     @property
     def parameters(self) -> tuple[str, ...]:
         """The parameters a record may give (``model`` comes from the session)."""
-        return tuple(
-            p for p in inspect.signature(self.fn).parameters if p not in ("motion", "model", "sources")
-        )
+        return tuple(p for p in _signature(self.fn).parameters if p not in ("motion", "model", "sources"))
 
     @property
     def doc(self) -> str:
@@ -269,14 +268,27 @@ def _reach_options(
     else:
         raise MotionValueError(f"reach takes limits 'humanoid' or None, got {limits!r}")
     kw = {**options, "limits": ik_limits}
-    if model is not None and "model" in inspect.signature(fn).parameters:
+    if model is not None and "model" in _signature(fn).parameters:
         kw.setdefault("model", model)
     return kw
 
 
+def _signature(fn: Callable[..., Any]) -> inspect.Signature:
+    """``inspect.signature(fn)``, worked out once per (hashable) function: operations run often."""
+    try:
+        return _cached_signature(fn)
+    except TypeError:  # an unhashable callable
+        return inspect.signature(fn)
+
+
+@lru_cache(maxsize=128)
+def _cached_signature(fn: Callable[..., Any]) -> inspect.Signature:
+    return inspect.signature(fn)
+
+
 def _call(fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
     try:
-        inspect.signature(fn).bind(*args, **kwargs)
+        _signature(fn).bind(*args, **kwargs)
     except TypeError as e:
         raise MotionValueError(f"{fn.__name__}: {e}") from None
     return fn(*args, **kwargs)
@@ -547,12 +559,12 @@ def _run(
 ) -> tuple[Motion, Any]:
     if "sources" in params:
         raise MotionValueError(f"operation {op.name!r}: 'sources' is not a parameter")
-    extra = {"sources": sources} if "sources" in inspect.signature(op.fn).parameters else {}
+    extra = {"sources": sources} if "sources" in _signature(op.fn).parameters else {}
     try:
-        inspect.signature(op.fn).bind(motion, model=model, **params, **extra)
+        _signature(op.fn).bind(motion, model=model, **params, **extra)
     except TypeError:
         given = sorted(set(params) - set(op.parameters)) if "options" not in op.parameters else []
-        sig = inspect.signature(op.fn).parameters
+        sig = _signature(op.fn).parameters
         need = [n for n, p in sig.items() if p.default is p.empty and p.kind is p.KEYWORD_ONLY]
         missing = [n for n in need if n not in params]
         what = (

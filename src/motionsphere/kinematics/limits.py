@@ -100,6 +100,8 @@ _NEWTON_EXTRA = 60
 _EULER_TWIST_SAMPLES = 180
 
 
+_INNER_MARGIN = 1e-6  # relative: |θ| and α of a chart point agree to a few ulp
+
 # --- small helpers ------------------------------------------------------------------------------
 
 
@@ -302,6 +304,7 @@ class _ConeParams(NamedTuple):
     rmax: Any  # largest half-angle
     tlo: Any
     tspan: Any
+    rin: Any  # a swing radius [rad] safely inside the ellipse (its smallest half-angle, less 1e-6 of it)
 
 
 def _hemisphere(w, x, y, z, W, X, Y, Z):
@@ -386,11 +389,15 @@ def _kernel_cone(w, x, y, z, P: _ConeParams, want_violation):
     shape = np.shape(w)
     th1, th2, alpha, sv, phi = _cone_chart(w, x, y, z, P)
     phi_c, dphi = _clamp_circular(phi, P.tlo, P.tspan)
+    twist_ok = dphi <= INSIDE_TOL
+    # the usual case, every rotation inside: the input comes back unchanged. A swing within the
+    # ellipse's inner circle (|θ| = α) is inside without the closest-point search.
+    if twist_ok.all() and (alpha <= P.rin).all():
+        return (w.copy(), x.copy(), y.copy(), z.copy()), (np.zeros(shape) if want_violation else None)
     c1, c2, dist = _cone_swing_target(th1, th2, alpha, P, shape)
-    inside = (dist <= INSIDE_TOL) & (dphi <= INSIDE_TOL)
-    if inside.all():  # the usual case: nothing to rebuild, the input comes back unchanged
-        out = (w.copy(), x.copy(), y.copy(), z.copy())
-        return out, (np.zeros(shape) if want_violation else None)
+    inside = (dist <= INSIDE_TOL) & twist_ok
+    if inside.all():
+        return (w.copy(), x.copy(), y.copy(), z.copy()), (np.zeros(shape) if want_violation else None)
     # rebuild exp(c1 a1 + c2 a2) ⊗ exp(φ σ b), at most π - POLE_MARGIN of swing
     r = np.hypot(c1, c2)
     cap = math.pi - POLE_MARGIN
@@ -680,6 +687,7 @@ class JointLimit:
                 float(h.max()),
                 float(lo),
                 float(span),
+                float(h.min()) * (1.0 - _INNER_MARGIN),
             )
         return None
 
@@ -912,6 +920,8 @@ def _cone_direction_distance(d: Array, limit: JointLimit) -> Array:
     th2 = k * (axis @ a2)
     P = limit._params
     shape = alpha.shape
+    if (alpha <= P.rin).all():  # within the ellipse's inner circle: inside (see _kernel_cone)
+        return np.zeros(shape)
     _, _, dist = _cone_swing_target(th1, th2, alpha, P, shape)
     # the reversed bone (α = π, no unique swing axis) is inside iff the ellipse reaches π somewhere
     rev = (sv < 1e-15) & (d @ b < 0.0)

@@ -1,0 +1,71 @@
+"""The cone kernel's shortcuts (all rotations inside; swings within the ellipse's inner circle)
+give bitwise the results of the full closest-point search."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from motionsphere import humanoid
+from motionsphere.kinematics import limits as L
+
+
+def _cones():
+    lims = L.JointLimits.from_humanoid(humanoid("male", 1.75))
+    return [(n, lims[n]) for n in lims.names if lims[n].kind == "cone"]
+
+
+def _rotations(scale: float, n: int = 400, seed: int = 0) -> np.ndarray:
+    q = np.random.default_rng(seed).normal(size=(n, 4)) * scale
+    q[:, 0] += 1.0
+    return q / np.linalg.norm(q, axis=1, keepdims=True)
+
+
+@pytest.mark.parametrize("scale", [0.01, 0.1, 0.3, 1.0])
+def test_cone_kernel_shortcuts_match_the_full_search(scale: float) -> None:
+    for name, lim in _cones():
+        P = lim._params
+        slow = P._replace(rin=-1.0)  # no swing passes the inner-circle test
+        q = _rotations(scale)
+        w, x, y, z = q.T
+        for want in (True, False):
+            fast_out, fast_v = L._kernel_cone(w, x, y, z, P, want)
+            slow_out, slow_v = L._kernel_cone(w, x, y, z, slow, want)
+            for a, b in zip(fast_out, slow_out, strict=True):
+                assert a.tobytes() == b.tobytes(), name
+            if want:
+                assert fast_v.tobytes() == slow_v.tobytes(), name
+        # every rotation inside (the all-inside return): the input itself, no violation
+        inside = q[lim.violation(q) == 0.0]
+        if len(inside):
+            assert lim.project(inside).tobytes() == inside.tobytes()
+            assert not lim.violation(inside).any()
+
+
+def test_inner_radius_is_inside_every_cone() -> None:
+    for name, lim in _cones():
+        P = lim._params
+        assert 0.0 <= P.rin < min(P.half) or min(P.half) == 0.0, name
+        # a swing of just under rin about any axis perpendicular to the bone is allowed
+        b = np.asarray(lim.bone_axis)
+        perp = np.cross(b, lim.a1)
+        for axis in (lim.a1, lim.a2, perp / np.linalg.norm(perp)):
+            half = 0.5 * P.rin
+            q = np.concatenate(([np.cos(half)], np.sin(half) * np.asarray(axis)))
+            assert lim.violation(q[None])[0] == 0.0, name
+
+
+def test_contains_direction_shortcut_matches_the_search() -> None:
+    rng = np.random.default_rng(4)
+    for name, lim in _cones():
+        b = np.asarray(lim.bone_axis)
+        d = b + rng.normal(size=(300, 3)) * 0.3
+        got = lim.contains_direction(d)
+        P = lim._params
+        # the same points through the full search (rin below every swing)
+        object.__setattr__(lim, "_params", P._replace(rin=-1.0))
+        try:
+            want = lim.contains_direction(d)
+        finally:
+            object.__setattr__(lim, "_params", P)
+        assert np.array_equal(got, want), name
