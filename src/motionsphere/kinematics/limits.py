@@ -175,7 +175,10 @@ def _as_quaternions(q: ArrayLike, name: str = "rotations") -> Array:
     dev = np.abs(norm - 1.0)
     if not (dev <= 1e-3).all():  # also NaN
         return check_quaternions(arr, name=name)  # raises
-    return arr * np.where(dev <= 1e-15, 1.0, 1.0 / norm)[..., None]
+    unit = dev <= 1e-15
+    if unit.all():  # the usual case (x · 1.0 is x, bit for bit); callers do not write to it
+        return arr
+    return arr * np.where(unit, 1.0, 1.0 / norm)[..., None]
 
 
 def _stack(w, x, y, z) -> Array:
@@ -714,7 +717,7 @@ class JointLimit:
         if self.kind == "euler":
             return _euler_run(self, arr, want_violation)
         kernel = _KERNELS[self.kind]
-        w, x, y, z = np.moveaxis(arr, -1, 0)
+        w, x, y, z = arr[..., 0], arr[..., 1], arr[..., 2], arr[..., 3]
         out, viol = kernel(w, x, y, z, self._params, want_violation)
         return _stack(*out), viol
 
