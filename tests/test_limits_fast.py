@@ -1,5 +1,5 @@
-"""The cone kernel's shortcuts (all rotations inside; swings within the ellipse's inner circle)
-give bitwise the results of the full closest-point search."""
+"""The cone kernel's shortcuts (every rotation inside: swings within the ellipse's inner circle or
+inside their quadrant's ellipse) give bitwise the results of the full closest-point search."""
 
 from __future__ import annotations
 
@@ -21,16 +21,35 @@ def _rotations(scale: float, n: int = 400, seed: int = 0) -> np.ndarray:
     return q / np.linalg.norm(q, axis=1, keepdims=True)
 
 
+def _full_search(w, x, y, z, P, want):
+    """The kernel without its shortcut (the quadrant test of the search itself always runs)."""
+    keep = L._inside_ellipse
+    L._inside_ellipse = lambda *args: False
+    try:
+        return L._kernel_cone(w, x, y, z, P, want)
+    finally:
+        L._inside_ellipse = keep
+
+
 @pytest.mark.parametrize("scale", [0.01, 0.1, 0.3, 1.0])
 def test_cone_kernel_shortcuts_match_the_full_search(scale: float) -> None:
     for name, lim in _cones():
         P = lim._params
-        slow = P._replace(rin=-1.0)  # no swing passes the inner-circle test
+        for rows in (slice(None), slice(0, 1), slice(0, 7)):  # few rows: often every one inside
+            q = _rotations(scale)[rows]
+            w, x, y, z = q.T
+            for want in (True, False):
+                fast_out, fast_v = L._kernel_cone(w, x, y, z, P, want)
+                slow_out, slow_v = _full_search(w, x, y, z, P, want)
+                for a, b in zip(fast_out, slow_out, strict=True):
+                    assert a.tobytes() == b.tobytes(), name
+                if want:
+                    assert fast_v.tobytes() == slow_v.tobytes(), name
         q = _rotations(scale)
         w, x, y, z = q.T
         for want in (True, False):
             fast_out, fast_v = L._kernel_cone(w, x, y, z, P, want)
-            slow_out, slow_v = L._kernel_cone(w, x, y, z, slow, want)
+            slow_out, slow_v = _full_search(w, x, y, z, P, want)
             for a, b in zip(fast_out, slow_out, strict=True):
                 assert a.tobytes() == b.tobytes(), name
             if want:
@@ -60,12 +79,13 @@ def test_contains_direction_shortcut_matches_the_search() -> None:
     for name, lim in _cones():
         b = np.asarray(lim.bone_axis)
         d = b + rng.normal(size=(300, 3)) * 0.3
-        got = lim.contains_direction(d)
-        P = lim._params
-        # the same points through the full search (rin below every swing)
-        object.__setattr__(lim, "_params", P._replace(rin=-1.0))
-        try:
-            want = lim.contains_direction(d)
-        finally:
-            object.__setattr__(lim, "_params", P)
-        assert np.array_equal(got, want), name
+        for rows in (slice(None), slice(0, 3)):
+            got = lim.contains_direction(d[rows])
+            keep = L._inside_ellipse
+            L._inside_ellipse = lambda *args: False  # the full search
+            try:
+                want = lim.contains_direction(d[rows])
+            finally:
+                L._inside_ellipse = keep
+            assert np.array_equal(got, want), name
+        assert lim.contains_direction(-b[None]).tolist() == [bool(np.pi - lim._params.rmax <= 1e-9)]

@@ -236,6 +236,26 @@ def _ellipse_closest(u: Array, v: Array, a: Array, b: Array) -> tuple[Array, Arr
     return x * k, y * k
 
 
+def _quadrants(th1: Array, th2: Array, half: tuple[Any, Any, Any, Any]) -> tuple[Array, ...]:
+    """``|θ1|``, ``|θ2|``, the half-angles of each point's quadrant, and whether the point lies
+    outside its quadrant's ellipse (see :func:`_quadrant_ellipse`; any shapes that broadcast)."""
+    a1p, a1n, a2p, a2n = half
+    u = np.abs(th1)
+    v = np.abs(th2)
+    a = np.where(th1 >= 0.0, a1p, a1n)
+    b = np.where(th2 >= 0.0, a2p, a2n)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ra = np.divide(u, a, out=np.zeros_like(u), where=u > 0.0)
+        rb = np.divide(v, b, out=np.zeros_like(v), where=v > 0.0)
+    return u, v, a, b, ra * ra + rb * rb > 1.0
+
+
+def _inside_ellipse(th1: Array, th2: Array, alpha: Array, P: _ConeParams) -> bool:
+    """Whether every chart point is inside the allowed ellipse (its closest point is itself, at
+    distance 0): within the inner circle, or else by the quadrant test of the closest-point search."""
+    return bool((alpha <= P.rin).all()) or not _quadrants(th1, th2, P.half)[4].any()
+
+
 def _quadrant_ellipse(th1: Array, th2: Array, half: tuple[Any, Any, Any, Any]) -> tuple[Array, Array, Array]:
     """Closest point of the per-quadrant ellipse region to chart points (θ1, θ2).
 
@@ -253,15 +273,7 @@ def _quadrant_ellipse(th1: Array, th2: Array, half: tuple[Any, Any, Any, Any]) -
     dist : ndarray, shape (N,)
         Chart distance to them [rad] (0 inside).
     """
-    a1p, a1n, a2p, a2n = half
-    u = np.abs(th1)
-    v = np.abs(th2)
-    a = np.where(th1 >= 0.0, a1p, a1n)
-    b = np.where(th2 >= 0.0, a2p, a2n)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ra = np.divide(u, a, out=np.zeros_like(u), where=u > 0.0)
-        rb = np.divide(v, b, out=np.zeros_like(v), where=v > 0.0)
-    out = ra * ra + rb * rb > 1.0
+    u, v, a, b, out = _quadrants(th1, th2, half)
     x = u.copy()
     y = v.copy()
     if out.any():
@@ -394,8 +406,8 @@ def _kernel_cone(w, x, y, z, P: _ConeParams, want_violation):
     phi_c, dphi = _clamp_circular(phi, P.tlo, P.tspan)
     twist_ok = dphi <= INSIDE_TOL
     # the usual case, every rotation inside: the input comes back unchanged. A swing within the
-    # ellipse's inner circle (|θ| = α) is inside without the closest-point search.
-    if twist_ok.all() and (alpha <= P.rin).all():
+    # ellipse's inner circle (|θ| = α) or its quadrant's ellipse needs no closest-point search.
+    if twist_ok.all() and _inside_ellipse(th1, th2, alpha, P):
         return (w.copy(), x.copy(), y.copy(), z.copy()), (np.zeros(shape) if want_violation else None)
     c1, c2, dist = _cone_swing_target(th1, th2, alpha, P, shape)
     inside = (dist <= INSIDE_TOL) & twist_ok
@@ -923,9 +935,10 @@ def _cone_direction_distance(d: Array, limit: JointLimit) -> Array:
     th2 = k * (axis @ a2)
     P = limit._params
     shape = alpha.shape
-    if (alpha <= P.rin).all():  # within the ellipse's inner circle: inside (see _kernel_cone)
-        return np.zeros(shape)
-    _, _, dist = _cone_swing_target(th1, th2, alpha, P, shape)
+    if _inside_ellipse(th1, th2, alpha, P):  # distance 0 everywhere (see _kernel_cone)
+        dist = np.zeros(shape)
+    else:
+        _, _, dist = _cone_swing_target(th1, th2, alpha, P, shape)
     # the reversed bone (α = π, no unique swing axis) is inside iff the ellipse reaches π somewhere
     rev = (sv < 1e-15) & (d @ b < 0.0)
     return np.where(rev, math.pi - P.rmax, dist)
