@@ -142,3 +142,21 @@ def test_ik_with_per_frame_translations_matches_the_cached_rig() -> None:
     out, hit2 = reach(per_frame, "r_hand", np.array([0.3, -0.25, 1.2]))
     assert np.array_equal(hit, hit2)
     assert np.allclose(out.local_rotations, cached.local_rotations, atol=1e-12)
+
+
+def test_ik_skeleton_check_is_remembered_only_for_humanoid_hierarchies() -> None:
+    from motionsphere.errors import MotionValueError
+    from motionsphere.kinematics.ik import reach
+    from motionsphere.skeleton import Skeleton
+
+    model = humanoid("male", 1.8)
+    good = model.rest_motion(2)
+    reach(good, "r_hand", np.array([0.3, -0.2, 1.2]))  # passes, and is remembered
+    sk = good.skeleton
+    parents = np.array(sk.parents)
+    parents[sk.index("r_hand")] = sk.index("r_upper_arm")  # same names, another hierarchy
+    bad_sk = Skeleton(sk.names, parents, sk.offsets, sk.end_site_parents, sk.end_site_offsets)
+    bad = good.replace(skeleton=bad_sk)
+    with pytest.raises(MotionValueError, match="humanoid skeleton"):
+        reach(bad, "r_hand", np.array([0.3, -0.2, 1.2]))
+    reach(good, "r_hand", np.array([0.3, -0.2, 1.2]))  # the good one still passes

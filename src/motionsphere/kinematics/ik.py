@@ -376,6 +376,7 @@ def _expected_parents() -> dict[str, str | None]:
 
 
 _HUMANOID_PARENTS = _expected_parents()
+_HUMANOID_HIERARCHIES: dict[tuple[str, ...], bytes] = {}  # skeletons that passed: names -> parents
 
 
 def _check_humanoid(motion: Motion) -> None:
@@ -383,18 +384,24 @@ def _check_humanoid(motion: Motion) -> None:
     if not isinstance(motion, Motion):
         raise MotionValueError(f"expected a Motion, got {type(motion).__name__}")
     sk = motion.skeleton
+    if sk.names in _HUMANOID_HIERARCHIES and _HUMANOID_HIERARCHIES[sk.names] == sk.parents.tobytes():
+        return
     problems = [f"{n!r}" for n in SEGMENTS if n not in sk]
     problems += [
         f"{n!r} (parent {sk.parent_of(n)!r}, not {_HUMANOID_PARENTS[n]!r})"
         for n in SEGMENTS
         if n in sk and sk.parent_of(n) != _HUMANOID_PARENTS[n]
     ]
-    if problems:
-        raise MotionValueError(
-            f"IK needs a motion on the humanoid skeleton ({', '.join(SEGMENTS)}); this one lacks or "
-            f"misplaces {', '.join(problems[:4])}{' ...' if len(problems) > 4 else ''}. "
-            "Call motionsphere.to_humanoid(motion) first."
-        )
+    if not problems:  # the check depends on the names and parents only
+        if len(_HUMANOID_HIERARCHIES) >= 16:
+            _HUMANOID_HIERARCHIES.clear()
+        _HUMANOID_HIERARCHIES[sk.names] = sk.parents.tobytes()
+        return
+    raise MotionValueError(
+        f"IK needs a motion on the humanoid skeleton ({', '.join(SEGMENTS)}); this one lacks or "
+        f"misplaces {', '.join(problems[:4])}{' ...' if len(problems) > 4 else ''}. "
+        "Call motionsphere.to_humanoid(motion) first."
+    )
 
 
 @lru_cache(maxsize=16)
