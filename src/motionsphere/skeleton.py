@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -131,6 +132,12 @@ class Skeleton:
     @cached_property
     def _index(self) -> dict[str, int]:
         return {n: i for i, n in enumerate(self.names)}
+
+    @cached_property
+    def _memo(self) -> dict[Any, Any]:
+        """Results of pure functions of this (immutable) skeleton, kept by the functions that made
+        them (the retargeting's rest frames...)."""
+        return {}
 
     def index(self, name: str | int) -> int:
         """Index of a joint by name (an int passes through, checked). Raises :class:`InvalidJointName`."""

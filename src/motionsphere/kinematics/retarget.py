@@ -298,7 +298,21 @@ _CHILD = {"r_upper_arm": "r_lower_arm", "r_lower_arm": "r_hand", "l_upper_arm": 
 
 
 def _rest_frames(skeleton: Skeleton, mapping: Mapping[str, str]) -> dict[str, NDArray]:
-    """A rotation matrix per mapped segment: columns (forward ⟂ bone, bone × forward, bone)."""
+    """A rotation matrix per mapped segment: columns (forward ⟂ bone, bone × forward, bone).
+
+    Kept on the (immutable) skeleton per mapping: a source is usually mapped many times.
+    """
+    key = ("retarget.rest_frames", tuple(mapping.items()))
+    frames = skeleton._memo.get(key)
+    if frames is None:
+        frames = _compute_rest_frames(skeleton, mapping)
+        for a in frames.values():
+            a.flags.writeable = False
+        skeleton._memo[key] = frames
+    return frames
+
+
+def _compute_rest_frames(skeleton: Skeleton, mapping: Mapping[str, str]) -> dict[str, NDArray]:
     rest = skeleton.rest_positions()
     tips = skeleton.rest_end_site_positions()
     at = {s: rest[skeleton.index(j)] for s, j in mapping.items()}
@@ -388,11 +402,12 @@ def to_humanoid(
     a_dst = _rest_frames(dst, {s: s for s in dst.names})  # every humanoid landmark exists
     g_src = motion.global_rotations
     g = np.empty((motion.num_frames, dst.num_joints, 4))
+    mapped = [i for i, seg in enumerate(dst.names) if seg in mapping]
+    segs = [dst.names[i] for i in mapped]
+    align = quat_from_matrix(np.stack([a_src[s] @ a_dst[s].T for s in segs]))  # (M, 4)
+    g[:, mapped] = quat_multiply(g_src[:, [src.index(mapping[s]) for s in segs]], align)
     for i, seg in enumerate(dst.names):
-        if seg in mapping:
-            align = quat_from_matrix(a_src[seg] @ a_dst[seg].T)
-            g[:, i] = quat_multiply(g_src[:, src.index(mapping[seg])], align)
-        else:  # rigid on its parent (parents come first)
+        if seg not in mapping:  # rigid on its parent (parents come first)
             g[:, i] = g[:, dst.parents[i]]
     local = g.copy()
     nonroot = dst.parents >= 0
