@@ -23,6 +23,7 @@ import io
 import json
 import logging
 import multiprocessing
+import os
 import pstats
 import sys
 import tempfile
@@ -77,7 +78,7 @@ def profile(sweep: Path, folder: Path, n: int = 20) -> str:
     generate_variations(sweep, n=n, out_dir=folder / "profile", data_root=DATA_ROOT, executor="serial")
     pr.disable()
     buf = io.StringIO()
-    pstats.Stats(pr, stream=buf).sort_stats("cumulative").print_stats(28)
+    pstats.Stats(pr, stream=buf).sort_stats(os.environ.get("BENCH_SORT", "cumulative")).print_stats(28)
     return buf.getvalue()
 
 
