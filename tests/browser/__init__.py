@@ -1,0 +1,1 @@
+"""Browser tests of the editor (a package, so its conftest does not shadow tests/conftest.py)."""
