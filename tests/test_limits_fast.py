@@ -89,14 +89,3 @@ def test_contains_direction_shortcut_matches_the_search() -> None:
                 L._inside_ellipse = keep
             assert np.array_equal(got, want), name
         assert lim.contains_direction(-b[None]).tolist() == [bool(np.pi - lim._params.rmax <= 1e-9)]
-
-
-@pytest.mark.parametrize(
-    ("sa", "sb"), [((3,), (50, 3)), ((50, 3), (3,)), ((50, 3), (50, 3)), ((4, 6, 3), (6, 3)), ((3,), (3,))]
-)
-def test_cross_is_numpys_bit_for_bit(sa, sb) -> None:
-    rng = np.random.default_rng(9)
-    for scale in (1e-9, 1.0, 1e6):
-        a, b = rng.normal(size=sa) * scale, rng.normal(size=sb)
-        got, want = L._cross(a, b), np.cross(a, b)
-        assert got.shape == want.shape and got.tobytes() == want.tobytes()

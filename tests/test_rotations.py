@@ -21,6 +21,7 @@ from motionsphere.rotations import (
     axis_angle_from_quat,
     canonicalize_hemisphere,
     check_quaternions,
+    cross,
     euler_from_quat,
     matrix_from_quat,
     quat_angle,
@@ -146,6 +147,32 @@ def _wrap(angle: np.ndarray) -> np.ndarray:
     """Angles into (-π, π]."""
     a = np.mod(angle + np.pi, 2 * np.pi) - np.pi
     return np.where(a <= -np.pi, a + 2 * np.pi, a)
+
+
+# --- vectors ---------------------------------------------------------------------------------------
+
+
+@given(
+    a=st.lists(st.floats(-1e3, 1e3), min_size=3, max_size=3),
+    b=st.lists(st.floats(-1e3, 1e3), min_size=3, max_size=3),
+)
+def test_cross_is_numpys_cross_and_broadcasts(a, b):
+    a, b = np.asarray(a), np.asarray(b)
+    np.testing.assert_array_equal(cross(a, b), np.cross(a, b))
+    many = np.stack([a, b, a + b])  # (3, 3) against one vector
+    np.testing.assert_array_equal(cross(many, b), np.cross(many, b))
+    np.testing.assert_array_equal(cross(b, many[:, None]), np.cross(b, many[:, None]))
+
+
+@pytest.mark.parametrize(
+    ("sa", "sb"), [((3,), (50, 3)), ((50, 3), (3,)), ((50, 3), (50, 3)), ((4, 6, 3), (6, 3)), ((3,), (3,))]
+)
+def test_cross_is_numpys_bit_for_bit(sa, sb) -> None:
+    rng = np.random.default_rng(9)
+    for scale in (1e-9, 1.0, 1e6):
+        a, b = rng.normal(size=sa) * scale, rng.normal(size=sb)
+        got, want = cross(a, b), np.cross(a, b)
+        assert got.shape == want.shape and got.tobytes() == want.tobytes()
 
 
 # --- group axioms -------------------------------------------------------------------------------

@@ -29,6 +29,7 @@ from .errors import QuaternionError
 __all__ = [
     "canonicalize_hemisphere",
     "check_quaternions",
+    "cross",
     "euler_from_quat",
     "matrix_from_quat",
     "quat_angle",
@@ -141,6 +142,20 @@ def quat_inverse(q: ArrayLike) -> Array:
     """Inverse ``q* / |q|²`` (equal to the conjugate for unit quaternions)."""
     q = np.asarray(q, dtype=np.float64)
     return quat_conjugate(q) / np.sum(q * q, axis=-1, keepdims=True)
+
+
+def cross(a: Array, b: Array) -> Array:
+    """Cross product of 3-vectors (..., 3), shapes broadcast: ``np.cross``'s products and
+    differences without its axis handling (a few microseconds less a call, which counts in
+    per-call kernels such as the IK and the joint limits)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    x = a1 * b2 - a2 * b1
+    out = np.empty(x.shape + (3,))
+    out[..., 0] = x
+    out[..., 1] = a2 * b0 - a0 * b2
+    out[..., 2] = a0 * b1 - a1 * b0
+    return out
 
 
 def quat_apply(q: ArrayLike, v: ArrayLike) -> Array:

@@ -34,6 +34,7 @@ from ..errors import InvalidJointName, MotionValueError, SkeletonMismatch
 from ..humanoid import SEGMENTS, Humanoid, humanoid
 from ..motion import Motion
 from ..rotations import (
+    cross,
     quat_apply,
     quat_conjugate,
     quat_from_axis_angle,
@@ -88,17 +89,6 @@ def _dot(a: Array, b: Array) -> Array:
     return out
 
 
-def _cross(a: Array, b: Array) -> Array:
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    x = a1 * b2 - a2 * b1
-    out = np.empty(x.shape + (3,))
-    out[..., 0] = x
-    out[..., 1] = a2 * b0 - a0 * b2
-    out[..., 2] = a0 * b1 - a1 * b0
-    return out
-
-
 def _norm(a: Array) -> Array:
     return np.sqrt(_dot(a, a))
 
@@ -106,7 +96,7 @@ def _norm(a: Array) -> Array:
 def _any_perpendicular(u: Array) -> Array:
     """Unit vectors (N, 3) perpendicular to unit ``u`` (Unreal ``FindBestAxisVectors``)."""
     basis = np.eye(3)[np.argmin(np.abs(u), axis=-1)]
-    p = _cross(u, basis)
+    p = cross(u, basis)
     return p / _norm(p)[..., None]
 
 
@@ -204,10 +194,10 @@ def _automatic_pole(u0: Array, w0: Array, u: Array, body: Array | None) -> Array
     """
     u0 = np.where((_norm(u0) > 0)[..., None], u0, u)
     c = _dot(u0, u)
-    k = _cross(u0, u)
+    k = cross(u0, u)
     opposite = 1.0 + c <= 1e-12
     # Rodrigues for the shortest arc: R w = c·w + k × w + k (k·w) / (1 + c)
-    wt = c[..., None] * w0 + _cross(k, w0) + k * (_dot(k, w0) / np.where(opposite, 1.0, 1.0 + c))[..., None]
+    wt = c[..., None] * w0 + cross(k, w0) + k * (_dot(k, w0) / np.where(opposite, 1.0, 1.0 + c))[..., None]
     if opposite.any():
         wt[opposite] = w0[opposite]  # any half-turn about an axis perpendicular to u0 and w0 keeps w0
     if body is None:
@@ -569,7 +559,7 @@ def _hinge_model(o_b: Array, o_c: Array, h: Array) -> tuple[Array, Array, Array]
     oc_p = o_c - hc[..., None] * h
     k = _dot(o_b, o_b) + _dot(o_c, o_c) + 2.0 * hb * hc
     x = _dot(ob_p, oc_p)
-    y = _dot(ob_p, _cross(np.broadcast_to(h, oc_p.shape), oc_p))
+    y = _dot(ob_p, cross(np.broadcast_to(h, oc_p.shape), oc_p))
     return k, np.hypot(x, y), np.arctan2(y, x)
 
 
@@ -605,9 +595,9 @@ def _rig_constants(o_b: Array, o_c: Array, h: Array, ch: _Chain, mid_limit: Any)
     e_ref = tip_ref / _norm(tip_ref)[..., None]
     w_ref = o_b - _dot(o_b, e_ref)[..., None] * e_ref
     h_b = np.broadcast_to(h, np.shape(e_ref))
-    sigma = np.where(_dot(w_ref, _cross(h_b, e_ref)) >= 0.0, 1.0, -1.0)[..., None]
+    sigma = np.where(_dot(w_ref, cross(h_b, e_ref)) >= 0.0, 1.0, -1.0)[..., None]
     scale = _norm(o_b) + _norm(o_c)
-    w_bone = _cross(np.broadcast_to(h, np.shape(o_b)), o_b)
+    w_bone = cross(np.broadcast_to(h, np.shape(o_b)), o_b)
     w_bone = sigma * w_bone / _norm(w_bone)[..., None]
     return _Rig(k, r, theta_star, lo, hi, d_max, d_min, project_mid, h_b, sigma, scale, w_bone)
 
@@ -739,9 +729,9 @@ def _solve_limb(
     q_b[:, 1:] = np.sin(half)[:, None] * h
     oc_h = _dot(o_c, h)[..., None] * h  # Rodrigues, with o_c split along and across the hinge
     oc_p = o_c - oc_h
-    tip_local = (o_b + oc_h) + np.cos(theta)[:, None] * oc_p + np.sin(theta)[:, None] * _cross(h_b, oc_p)
+    tip_local = (o_b + oc_h) + np.cos(theta)[:, None] * oc_p + np.sin(theta)[:, None] * cross(h_b, oc_p)
     e1 = tip_local / _norm(tip_local)[..., None]
-    w_loc = _cross(np.broadcast_to(h, e1.shape), e1)
+    w_loc = cross(np.broadcast_to(h, e1.shape), e1)
     w_loc = sigma * w_loc / _norm(w_loc)[..., None]
 
     # upper segment: local tip direction e1 -> u, local bend direction w_loc -> vhat
@@ -790,7 +780,7 @@ def _align(e1: Array, w1: Array, u: Array, v: Array) -> Array:
     """
     e1 = np.broadcast_to(e1, u.shape)
     dot = _dot(e1, u)
-    q1 = np.concatenate(((1.0 + dot)[..., None], _cross(e1, u)), axis=-1)
+    q1 = np.concatenate(((1.0 + dot)[..., None], cross(e1, u)), axis=-1)
     opposite = dot < -1.0 + 1e-12
     if opposite.any():  # 180° about an axis perpendicular to e1; w1 is one
         q1[opposite] = np.concatenate(
@@ -799,7 +789,7 @@ def _align(e1: Array, w1: Array, u: Array, v: Array) -> Array:
     q1 /= _norm(q1)[..., None]
     w = quat_apply(q1, w1)
     # the turn about u by phi, from (cos phi, sin phi) by the half-way vector: no trigonometry
-    x, y = _dot(w, v), _dot(u, _cross(w, v))
+    x, y = _dot(w, v), _dot(u, cross(w, v))
     q2 = np.empty(q1.shape)
     q2[:, 0] = np.hypot(x, y) + x
     q2[:, 1:] = y[:, None] * u

@@ -69,7 +69,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
 from ..errors import InvalidJointName, MotionValueError, SkeletonMismatch
-from ..rotations import check_quaternions
+from ..rotations import check_quaternions, cross
 from ..skeleton import Skeleton, frozen_array
 
 if TYPE_CHECKING:
@@ -903,21 +903,8 @@ def _euler_run(limit: JointLimit, arr: Array, want_violation: bool) -> tuple[Arr
 # --- directions ------------------------------------------------------------------------------------
 
 
-def _cross(a: Array, b: Array) -> Array:
-    """``np.cross`` of 3-vectors (..., 3), shapes broadcast: the same products and differences,
-    without its axis handling (a few microseconds a call)."""
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    x = a1 * b2 - a2 * b1
-    out = np.empty(x.shape + (3,))
-    out[..., 0] = x
-    out[..., 1] = a2 * b0 - a0 * b2
-    out[..., 2] = a0 * b1 - a1 * b0
-    return out
-
-
 def _angle_between(d: Array, b: Array) -> Array:
-    return np.arctan2(np.linalg.norm(_cross(d, b), axis=-1), np.sum(d * b, axis=-1))
+    return np.arctan2(np.linalg.norm(cross(d, b), axis=-1), np.sum(d * b, axis=-1))
 
 
 def _hinge_arc_distance(d: Array, b: Array, n: Array, rng: Array) -> Array:
@@ -927,20 +914,20 @@ def _hinge_arc_distance(d: Array, b: Array, n: Array, rng: Array) -> Array:
     dn = d @ n
     dp = d - dn[..., None] * n
     # azimuth of d about n, measured from bp (0 where either vanishes)
-    sin_phi = _cross(bp, dp) @ n
+    sin_phi = cross(bp, dp) @ n
     cos_phi = dp @ bp
     phi = np.arctan2(sin_phi, cos_phi)
     lo, span = _circle_params(np.asarray(rng))
     phi, _ = _clamp_circular(phi, float(lo), float(span))
     c, s = np.cos(phi)[..., None], np.sin(phi)[..., None]
-    nearest = bn * n + c * bp + s * _cross(n, bp)
+    nearest = bn * n + c * bp + s * cross(n, bp)
     return _angle_between(d, nearest)
 
 
 def _cone_direction_distance(d: Array, limit: JointLimit) -> Array:
     """Chart distance [rad] from the swings taking the bone axis to d (..., 3) to the allowed ellipse."""
     b, a1, a2 = limit.bone_axis, limit.a1, limit.a2
-    axis = _cross(b, d)
+    axis = cross(b, d)
     sv = np.linalg.norm(axis, axis=-1)
     alpha = np.arctan2(sv, d @ b)
     k = alpha / np.where(sv > 0.0, sv, 1.0)
