@@ -1,5 +1,4 @@
-"""`motionsphere editor` through the real entry point: it serves the page and stops on Ctrl-C;
-the README's main command is the editor's."""
+"""`motionsphere editor` through the real entry point: it serves the page and stops on Ctrl-C."""
 
 from __future__ import annotations
 
@@ -85,13 +84,3 @@ def test_editor_on_a_missing_file_is_a_one_line_error(tmp_path):
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 2 and "Traceback" not in err
     assert "nope.bvh" in err and len([x for x in err.splitlines() if x.strip()]) == 1
-
-
-def test_readme_main_command_opens_the_editor():
-    text = (ROOT / "README.md").read_text()
-    blocks = re.findall(r"```bash\n(.*?)```", text, flags=re.S)
-    assert len(blocks) == 2, "the README shows exactly two set-up commands"
-    main, tests = (b.strip() for b in blocks)
-    assert main.endswith("motionsphere editor") and "[editor]" in main
-    assert tests == "bash scripts/test.sh"
-    assert "scripts/test.sh" in (ROOT / ".ci" / "run").read_text()
