@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 from conftest import require_shared_data
@@ -54,3 +56,16 @@ def test_a_limb_that_barely_bends_is_left_as_it_is():
     model = ms.humanoid(hook.metadata["humanoid"]["variant"], hook.metadata["humanoid"]["height"])
     still = np.repeat(hook.global_rotations[40:41], 50, axis=0)  # one bent pose held: no plane
     assert hinge_twists(still, model) == {}
+
+
+def test_cli_validate_and_convert_take_fit_hinges(tmp_path, capsys):
+    from motionsphere.cli import main
+
+    bvh = require_shared_data("bvh-cmu") / "01_01.bvh"
+    main(["validate", str(bvh), "--json", "--fit-hinges"])
+    bones = json.loads(capsys.readouterr().out)["bones"]
+    assert all(bones[b]["frames"] == [] for b in ELBOWS_KNEES)
+    out = tmp_path / "fitted.bvh"
+    assert main(["convert", str(bvh), str(out), "--fit-hinges"]) == 0
+    back = ms.to_humanoid(ms.load(out))
+    assert all(len(ms.validate(back).bones[b].frames) == 0 for b in ("r_lower_arm", "l_lower_arm"))

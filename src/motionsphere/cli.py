@@ -24,6 +24,13 @@ MappingOption = Annotated[
     str | None,
     typer.Option(help="Segment map for --humanoid: a built-in name (cmu, mixamo...), topology, or YAML."),
 ]
+FitHinges = Annotated[
+    bool,
+    typer.Option(
+        "--fit-hinges",
+        help="Turn each limb about its bone so that an elbow or knee bending in one plane uses its hinge.",
+    ),
+]
 OptionList = Annotated[
     list[str] | None,
     typer.Option("--option", "-O", help="Reader option KEY=VALUE (repeatable), e.g. -O units=cm -O fps=100."),
@@ -94,6 +101,7 @@ def convert(
         bool, typer.Option("--humanoid", help="Map onto the 14-segment humanoid first.")
     ] = False,
     mapping: MappingOption = None,
+    fit_hinges: FitHinges = False,
     overwrite: Annotated[bool, typer.Option(help="Replace the target if it exists.")] = False,
     option: OptionList = None,
 ) -> None:
@@ -104,16 +112,18 @@ def convert(
     if source.resolve() == target.resolve():
         raise FileExists(f"{target} is the source file; write to another path")
     motion = load(source, **_parse_options(option))
-    if humanoid or mapping:
-        motion = to_humanoid(motion, mapping)
+    if humanoid or mapping or fit_hinges:
+        motion = to_humanoid(motion, mapping, fit_hinges=fit_hinges)
     path = save(motion, target, overwrite=overwrite)
     typer.echo(f"wrote {path} ({motion.num_frames} frames, {motion.num_joints} joints, {motion.fps:g} Hz)")
 
 
-def _humanoid_motion(file: Path, option: list[str] | None, mapping: str | None = None):
+def _humanoid_motion(
+    file: Path, option: list[str] | None, mapping: str | None = None, fit_hinges: bool = False
+):
     from . import load, to_humanoid
 
-    return to_humanoid(load(file, **_parse_options(option)), mapping)
+    return to_humanoid(load(file, **_parse_options(option)), mapping, fit_hinges=fit_hinges)
 
 
 @app.command()
@@ -123,12 +133,14 @@ def validate(
     tolerance: Annotated[float, typer.Option(help="Allowed excursion outside a joint's area [deg].")] = 2.0,
     min_run: Annotated[int, typer.Option(help="Ignore violations shorter than this many frames.")] = 1,
     mapping: MappingOption = None,
+    fit_hinges: FitHinges = False,
     option: OptionList = None,
 ) -> None:
     """Validate a motion on the Motion-Sphere and by position; exit code 1 when it violates."""
     from .sphere import validate as run
 
-    report = run(_humanoid_motion(file, option, mapping), tolerance_deg=tolerance, min_run=min_run)
+    motion = _humanoid_motion(file, option, mapping, fit_hinges)
+    report = run(motion, tolerance_deg=tolerance, min_run=min_run)
     typer.echo(json.dumps(report.to_dict(), indent=2) if as_json else str(report))
     if not report.ok:
         raise typer.Exit(1)
