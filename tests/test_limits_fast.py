@@ -31,29 +31,24 @@ def _full_search(w, x, y, z, P, want):
         L._inside_ellipse = keep
 
 
+def _assert_kernel_is_the_full_search(q, P, name):
+    w, x, y, z = q.T
+    for want in (True, False):
+        fast_out, fast_v = L._kernel_cone(w, x, y, z, P, want)
+        slow_out, slow_v = _full_search(w, x, y, z, P, want)
+        for a, b in zip(fast_out, slow_out, strict=True):
+            assert a.tobytes() == b.tobytes(), name
+        if want:
+            assert fast_v.tobytes() == slow_v.tobytes(), name
+
+
 @pytest.mark.parametrize("scale", [0.01, 0.1, 0.3, 1.0])
 def test_cone_kernel_shortcuts_match_the_full_search(scale: float) -> None:
     for name, lim in _cones():
         P = lim._params
         for rows in (slice(None), slice(0, 1), slice(0, 7)):  # few rows: often every one inside
-            q = _rotations(scale)[rows]
-            w, x, y, z = q.T
-            for want in (True, False):
-                fast_out, fast_v = L._kernel_cone(w, x, y, z, P, want)
-                slow_out, slow_v = _full_search(w, x, y, z, P, want)
-                for a, b in zip(fast_out, slow_out, strict=True):
-                    assert a.tobytes() == b.tobytes(), name
-                if want:
-                    assert fast_v.tobytes() == slow_v.tobytes(), name
-        q = _rotations(scale)
-        w, x, y, z = q.T
-        for want in (True, False):
-            fast_out, fast_v = L._kernel_cone(w, x, y, z, P, want)
-            slow_out, slow_v = _full_search(w, x, y, z, P, want)
-            for a, b in zip(fast_out, slow_out, strict=True):
-                assert a.tobytes() == b.tobytes(), name
-            if want:
-                assert fast_v.tobytes() == slow_v.tobytes(), name
+            _assert_kernel_is_the_full_search(_rotations(scale)[rows], P, name)
+        q = _rotations(scale)  # (compared whole above, rows = slice(None))
         # every rotation inside (the all-inside return): the input itself, no violation
         inside = q[lim.violation(q) == 0.0]
         if len(inside):

@@ -132,9 +132,21 @@ class EditorPage:
         self.page.get_by_role("tab", name=name, exact=True).click()
         self.page.wait_for_timeout(200)
 
-    def choose(self, label: str, option: str) -> None:
+    def choose(self, label: str, option: str, handle: Any = None) -> None:
+        """Pick ``option`` in the dropdown ``label``; with its server ``handle``, wait until the
+        server has it."""
         self.page.get_by_label(label, exact=True).click()
         self.page.get_by_role("option", name=option, exact=True).click()
+        if handle is not None:
+            wait_until(lambda: handle.value == option, what=f"{label}: {option}")
+            self.settle(300)
+
+    def reach_by_numbers(self, value: float, index: int = 0) -> None:
+        """Type one coordinate [m] of the IK target, press Reach target, wait for the new step."""
+        step = self.state.session_step
+        self.set_number("IK target [m]", value, index=index)
+        self.click("Reach target")
+        wait_until(lambda: self.state.session_step == step + 1, what="the reach")
 
     def settle(self, ms: int = 500) -> None:
         self.page.wait_for_timeout(ms)

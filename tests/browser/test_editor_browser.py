@@ -122,9 +122,8 @@ def test_a_prop_turns_colour_on_contact(tab, tmp_path):
 def test_undo_restores_the_previous_motion(tab):
     tab.set_frame(38)
     base = tab.state.motion
-    tab.set_number("IK target [m]", 0.55, index=0)
-    tab.click("Reach target")
-    tab.wait_until(lambda: tab.state.session_step == 1, what="the reach")
+    tab.reach_by_numbers(0.55)
+    assert tab.state.session_step == 1
     assert not np.array_equal(tab.state.motion.local_rotations, base.local_rotations)
     tab.click("Undo")
     tab.wait_until(lambda: tab.state.session_step == 0, what="the undo")
@@ -135,9 +134,8 @@ def test_undo_restores_the_previous_motion(tab):
 
 def test_export_writes_a_file_that_loads_back_equal(tab):
     tab.set_frame(38)
-    tab.set_number("IK target [m]", 0.5, index=0)
-    tab.click("Reach target")
-    tab.wait_until(lambda: tab.state.session_step == 1, what="an edit")
+    tab.reach_by_numbers(0.5)
+    assert tab.state.session_step == 1
     tab.tab("File")
     tab.choose("Export format", ".csv")
     box = tab.row("File name").locator("input")
@@ -178,12 +176,9 @@ def test_two_tabs_do_not_corrupt_each_others_edits(tab):
         tab.set_frame(38)
         second.set_frame(38)
         base = tab.state.motion
-        second.set_number("IK target [m]", 0.55, index=0)
-        second.click("Reach target")
-        second.wait_until(lambda: second.state.session_step == 1, what="tab 2's edit")
-        tab.set_number("IK target [m]", 0.2, index=1)
-        tab.click("Reach target")
-        tab.wait_until(lambda: tab.state.session_step == 1, what="tab 1's edit")
+        second.reach_by_numbers(0.55)
+        tab.reach_by_numbers(0.2, index=1)
+        assert tab.state.session_step == 1 and second.state.session_step == 1
         h1, h2 = tab.state.session.history[0]["params"], second.state.session.history[0]["params"]
         assert h1["target"] != h2["target"]
         assert h2["target"][0] == pytest.approx(0.55) and h1["target"][1] == pytest.approx(0.2)
@@ -198,9 +193,8 @@ def test_two_tabs_do_not_corrupt_each_others_edits(tab):
 
 def test_reload_restores_the_tab(tab):
     tab.set_frame(38)
-    tab.set_number("IK target [m]", 0.52, index=0)
-    tab.click("Reach target")
-    tab.wait_until(lambda: tab.state.session_step == 1, what="an edit")
+    tab.reach_by_numbers(0.52)
+    assert tab.state.session_step == 1
     tab.tab("Keys")
     tab.click("Capture key at this frame")
     tab.wait_until(lambda: tab.state.keys == [38], what="a key")

@@ -47,11 +47,6 @@ def editor(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Any]:
     app.stop()
 
 
-def ops_tab(tab: Any) -> None:
-    tab.page.get_by_role("tab", name="Ops", exact=True).click()  # "Props" would match "Ops" too
-    tab.page.wait_for_timeout(200)
-
-
 def fill_text(tab: Any, label: str, value: str, handle: Any) -> None:
     box = tab.row(label).locator("input").first
     box.fill(value)
@@ -60,7 +55,7 @@ def fill_text(tab: Any, label: str, value: str, handle: Any) -> None:
 
 
 def test_duplicate_a_chunk_in_the_ops_tab(tab):
-    ops_tab(tab)
+    tab.tab("Ops")
     s = tab.state
     tab.set_number("Chunk start", 20)
     tab.set_number("Chunk stop", 40)
@@ -83,7 +78,7 @@ def test_duplicate_a_chunk_in_the_ops_tab(tab):
 
 
 def test_a_bad_trim_range_shows_an_error_and_changes_nothing(tab):
-    ops_tab(tab)
+    tab.tab("Ops")
     s = tab.state
     before = s.motion
     tab.set_number("Trim start", 50)
@@ -100,19 +95,16 @@ def test_a_bad_trim_range_shows_an_error_and_changes_nothing(tab):
 
 
 def test_join_and_blend_with_a_library_motion(tab):
-    ops_tab(tab)
+    tab.tab("Ops")
     s = tab.state
-    tab.choose("Library motion", "back")
-    tab.wait_until(lambda: tab.ui.panels.ops.other.value == "back", what="'back' chosen")
+    tab.choose("Library motion", "back", tab.ui.panels.ops.other)
     tab.set_number("Blend frames", 6)
     tab.settle(300)
     tab.click("Join after this motion")
     tab.wait_until(lambda: s.session_step == 1, what="the join")
     assert s.num_frames == 162
     assert s.session.history[-1] == {"op": "join", "params": {"other": "library:back", "blend_frames": 6}}
-    tab.choose("Blend mask", "arms")
-    tab.wait_until(lambda: tab.ui.panels.ops.mask.value == "arms", what="the arms mask")
-    tab.settle(300)
+    tab.choose("Blend mask", "arms", tab.ui.panels.ops.mask)
     joined = s.motion
     tab.click("Blend with it")
     tab.wait_until(lambda: s.session_step == 2, what="the blend")
@@ -122,11 +114,9 @@ def test_join_and_blend_with_a_library_motion(tab):
 
 
 def test_save_to_library_and_as_scenario_from_the_file_tab(tab):
-    ops_tab(tab)
+    tab.tab("Ops")
     s = tab.state
-    tab.choose("Limb", "l_arm")
-    tab.wait_until(lambda: tab.ui.panels.ops.limb.value == "l_arm", what="l_arm chosen")
-    tab.settle(300)
+    tab.choose("Limb", "l_arm", tab.ui.panels.ops.limb)
     tab.click("Mirror onto the other side")
     tab.wait_until(lambda: s.session_step == 1, what="the mirror")
     tab.tab("File")
@@ -157,11 +147,9 @@ def test_save_to_library_and_as_scenario_from_the_file_tab(tab):
 
 
 def test_open_a_library_motion_for_editing(tab):
-    ops_tab(tab)
+    tab.tab("Ops")
     s = tab.state
-    tab.choose("Library motion", "back")
-    tab.wait_until(lambda: tab.ui.panels.ops.other.value == "back", what="'back' chosen")
-    tab.settle(300)
+    tab.choose("Library motion", "back", tab.ui.panels.ops.other)
     tab.click("Open it for editing")
     tab.wait_until(lambda: str(s.session.source) == "library:back", what="library:back opened")
     tab.settle()

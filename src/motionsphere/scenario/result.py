@@ -128,9 +128,9 @@ class ScenarioResult:
             )
         report = None
         if validate:
-            from ..sphere.validate import _validate
+            from ..sphere import validate as run_validation
 
-            report = _validate(motion, props=scenario.props, model=model, contacts=contacts)
+            report = run_validation(motion, props=scenario.props, model=model)  # contacts: memoised
         return cls(
             scenario=scenario,
             motion=motion,

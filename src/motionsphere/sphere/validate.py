@@ -357,13 +357,10 @@ def position_reports(
     checks: Iterable[str],
     props: tuple,
     thresholds: Mapping[str, Any],
-    *,
-    contacts: Any = None,
 ) -> tuple[dict[str, dict[str, Any]], dict[str, str]]:
-    """The position checks asked for, and the ones that could not run.
-
-    ``contacts``: ``check_contacts(motion, props, model=model)`` when the caller has it already.
-    """
+    """The position checks asked for, and the ones that could not run (the contacts come from
+    :func:`~motionsphere.constraints.check_contacts`, which keeps its report on the motion, so a
+    caller that measured them already does not pay twice)."""
     checks = tuple(checks)
     th = thresholds
     out: dict[str, dict[str, Any]] = {}
@@ -385,7 +382,7 @@ def position_reports(
     if "self" in checks or "props" in checks:
         from ..constraints import check_contacts  # constraints builds on edit/, imported on use
 
-        report = check_contacts(motion, props, model=model) if contacts is None else contacts
+        report = check_contacts(motion, props, model=model)
         if "self" in checks:
             out["self"] = metrics.self_penetration(report, float(th["self_depth_m"]))
         if "props" in checks:
@@ -432,7 +429,7 @@ def _regions(model: Humanoid, mode: str) -> Mapping[str, Region]:
 
     The regions depend only on the segment names and the JointSpecs (their bone axes and, through
     ``JointLimits.from_humanoid``, their limits), which humanoids of one config share whatever
-    their size; the key holds the (immutable, identity-hashed) specs.
+    their size; the key holds the (immutable, identity-hashed) specs, not the humanoid.
     """
     key = (model.skeleton.names, model.joints, mode)
     found = _REGIONS.get(key)
@@ -493,37 +490,13 @@ def validate(
     MotionValueError
         For a motion not on the humanoid, or bad options.
     """
-    return _validate(
-        motion, tolerance_deg=tolerance_deg, min_run=min_run, calibration=calibration, mode=mode,
-        props=props, model=model, checks=checks, thresholds=thresholds,
-    )  # fmt: skip
-
-
-def _validate(
-    motion: Motion,
-    *,
-    tolerance_deg: float = 2.0,
-    min_run: int = 1,
-    calibration: str | int = "rest",
-    mode: str = "limits",
-    props: Iterable[Any] = (),
-    model: Humanoid | None = None,
-    checks: Iterable[str] = CHECKS,
-    thresholds: Mapping[str, float | None] | None = None,
-    contacts: Any = None,
-) -> ValidationReport:
-    """:func:`validate`, reusing ``contacts`` (``check_contacts(motion, props, model=model)`` of
-    this very motion, props and model) when given; ignored when the motion has to be mapped."""
     tol, tol_deg, min_run, checks, th = _check_options(tolerance_deg, min_run, checks, thresholds)
-    given = motion
     motion, model = humanoid_motion(motion, model)
-    if motion is not given:
-        contacts = None
     regions = _regions(model, mode)
     bones = rotation_reports(
         motion, model, regions, tolerance=tol, min_run=min_run, calibration=calibration, checks=checks
     )
-    position, skipped = position_reports(motion, model, checks, tuple(props), th, contacts=contacts)
+    position, skipped = position_reports(motion, model, checks, tuple(props), th)
     ok = all(r.ok for r in bones.values()) and all(v.get("ok", True) for v in position.values())
     options = {
         "tolerance_deg": tol_deg,
