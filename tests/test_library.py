@@ -116,6 +116,12 @@ def test_duplicates_are_found_by_content_not_path(lib, tmp_path):
     assert (len(again.added), len(again.skipped)) == (0, 52) and len(lib) == 52
 
 
+def test_id_of_finds_an_entry_by_its_content(lib):
+    hook = lib.get("RHS_UM05")
+    assert lib.id_of(hook) == "RHS_UM05"
+    assert lib.id_of(ms.reverse(hook)) is None
+
+
 def test_id_taken_by_another_motion(lib, tmp_path):
     other = tmp_path / "RHS_UM05.bvh"
     ms.save(boxing_hook(), other)
@@ -226,7 +232,12 @@ def test_derive_a_motion_and_show_its_provenance_chain(lib):
     session = _derive_chain(lib)
     chain = lib.provenance("combo")
     assert [(r.id, r.depth) for r in chain.records] == [
-        ("combo", 0), ("hook_edit", 1), ("jab_h", 1), ("RJS_UM01", 2), ("hook_h", 2), ("RHS_UM05", 3),
+        ("combo", 0),
+        ("hook_edit", 1),
+        ("jab_h", 1),
+        ("RJS_UM01", 2),
+        ("hook_h", 2),
+        ("RHS_UM05", 3),
     ]
     assert chain.roots == ("RJS_UM01", "RHS_UM05")
     assert chain["combo"].parents == ("hook_edit", "jab_h")

@@ -154,12 +154,8 @@ def parse_tag_text(text: str) -> dict[str, str]:
     """
     from ..library.tags import parse_tags
 
-    items = []
-    for item in str(text).replace(";", ",").split(","):
-        key, sep, value = item.partition("=")
-        if item.strip():
-            items.append(f"{key.strip()}={value.strip()}" if sep else item.strip())
-    return parse_tags(items, where="tag")
+    items = (item.strip() for item in str(text).replace(";", ",").split(","))
+    return parse_tags([item for item in items if item], where="tag")  # it strips keys and values
 
 
 def writable_extensions() -> tuple[str, ...]:
@@ -895,15 +891,13 @@ class EditorState:
 
     def base_library_id(self) -> str | None:
         """The library id of the session's base motion when it is that entry exactly, else None."""
-        from ..library.codec import content_hash
-
         lib = None if self._library is None else self._library.open()
         base = self.session.base
         src = str(self.session.source or "")
         lid = base.metadata.get("library_id") or (src[len(_LIBRARY) :] if src.startswith(_LIBRARY) else None)
         if lib is None or not isinstance(lid, str) or lid not in lib:
             return None
-        return lid if lib.entry(lid).content_hash == content_hash(base) else None
+        return lid if lib.id_of(base) == lid else None
 
     def save_to_library(self, id: str, tags: str | Mapping[str, str] = "", note: str | None = None) -> str:
         """Store the current motion in the library as ``id`` with its provenance; returns the id.
@@ -921,7 +915,6 @@ class EditorState:
             A bad id or tag text.
         """
         from ..library import LibraryError
-        from ..library.codec import content_hash
 
         tag_map = parse_tag_text(tags) if isinstance(tags, str) else dict(tags)
         lib = self._need_library().open(create=True)
@@ -931,10 +924,9 @@ class EditorState:
             motion, steps = self.session.motion, self.session.history
             if id in lib:
                 raise LibraryError(f"{lib.path}: id {id!r} is taken; choose another id")
-            digest = content_hash(motion)
-            same = [e.id for e in lib.find() if e.content_hash == digest]
-            if same:
-                raise LibraryError(f"this motion is already in the library as {same[0]!r}; nothing saved")
+            same = lib.id_of(motion)  # checked before the base entry below is stored
+            if same is not None:
+                raise LibraryError(f"this motion is already in the library as {same!r}; nothing saved")
             if not steps:
                 lib.add_motion(motion, id, tags=tag_map, note=note)
                 self.message = f"saved library:{id} (no edits: stored as imported)"

@@ -156,6 +156,10 @@ class Library:
         """Every id, sorted."""
         return [r[0] for r in self._conn.execute("SELECT id FROM motions ORDER BY id")]
 
+    def id_of(self, motion: Motion) -> str | None:
+        """The id of the entry holding exactly this motion (same content hash), or None."""
+        return self._existing(self._conn, content_hash(motion))
+
     def _unknown(self, id: str) -> UnknownMotion:
         close = difflib.get_close_matches(str(id), self.ids(), n=5, cutoff=0.5)
         hint = f"; did you mean {', '.join(close)}?" if close else ""
@@ -239,9 +243,19 @@ class Library:
             parents[cid].append(pid)
         return [
             LibraryEntry(
-                id=r[0], content_hash=r[1], kind=r[2], fps=r[3], num_frames=r[4], num_joints=r[5],
-                joint_names=tuple(json.loads(r[6])), tags=tags[r[0]], source_path=r[7],
-                source_format=r[8], created_at=r[9], size_bytes=r[10], parents=tuple(parents[r[0]]),
+                id=r[0],
+                content_hash=r[1],
+                kind=r[2],
+                fps=r[3],
+                num_frames=r[4],
+                num_joints=r[5],
+                joint_names=tuple(json.loads(r[6])),
+                tags=tags[r[0]],
+                source_path=r[7],
+                source_format=r[8],
+                created_at=r[9],
+                size_bytes=r[10],
+                parents=tuple(parents[r[0]]),
             )  # fmt: skip
             for r in rows
         ]
@@ -282,9 +296,16 @@ class Library:
                 links[cid].append((pid, ph))
         records = tuple(
             ProvenanceRecord(
-                id=r[0], depth=r[1], kind=r[2], content_hash=r[3], source_path=r[4],
-                parents=tuple(p for p, _ in links[r[0]]), parent_hashes=tuple(h for _, h in links[r[0]]),
-                steps=None if r[5] is None else json.loads(r[5]), tool=r[6], note=r[7],
+                id=r[0],
+                depth=r[1],
+                kind=r[2],
+                content_hash=r[3],
+                source_path=r[4],
+                parents=tuple(p for p, _ in links[r[0]]),
+                parent_hashes=tuple(h for _, h in links[r[0]]),
+                steps=None if r[5] is None else json.loads(r[5]),
+                tool=r[6],
+                note=r[7],
             )  # fmt: skip
             for r in rows
         )
