@@ -45,27 +45,46 @@ def forward_kinematics(
     # one depth in the hierarchy are computed together (a few levels instead of one step per joint).
     g_rot = np.empty((4, n_joints, n_frames))
     g_pos = np.empty((3, n_joints, n_frames))
-    q = np.ascontiguousarray(np.asarray(local_rotations).transpose(2, 1, 0))
-    if joint_translations is not None:
-        t = np.ascontiguousarray(np.asarray(joint_translations).transpose(2, 1, 0))
-    else:
-        t = np.asarray(offsets, dtype=np.float64).T[:, :, None]  # (3, J, 1)
+    local_rotations = np.asarray(local_rotations)
+    rest = np.asarray(offsets, dtype=np.float64).T[:, :, None]  # (3, J, 1)
+
+    def q(joints: NDArray[np.int64]) -> NDArray[np.float64]:  # (4, n, F), only these joints copied
+        return np.ascontiguousarray(local_rotations[:, joints].transpose(2, 1, 0))
+
+    def t(joints: NDArray[np.int64]) -> NDArray[np.float64]:  # (3, n, F) or (3, n, 1)
+        if joint_translations is None:
+            return rest[:, joints]
+        return np.ascontiguousarray(np.asarray(joint_translations)[:, joints].transpose(2, 1, 0))
+
     roots, levels = _levels(tuple(int(p) for p in parents))
-    g_rot[:, roots] = q[:, roots]
-    g_pos[:, roots] = t[:, roots]
+    g_rot[:, roots] = q(roots)
+    g_pos[:, roots] = t(roots)
     if root_positions is not None and parents[0] < 0:
         g_pos[:, 0] = root_positions.T
-    for joints, par in levels:
+    # a level's temporaries are ~21 floats per joint and frame: long motions take a level in parts,
+    # so the peak memory stays that of the result (not of a wide level's copies)
+    per_part = max(1, _TEMP_BUDGET_BYTES // (21 * 8 * max(n_frames, 1)))
+    for joints, par in _parts(levels, per_part):
         parent_rot = g_rot[:, par]
         rot = np.empty((4, joints.size, n_frames))
         pos = np.empty((3, joints.size, n_frames))
-        _compose(parent_rot, q[:, joints], rot)
-        rotate_component_major(parent_rot, t[:, joints], pos)
+        _compose(parent_rot, q(joints), rot)
+        rotate_component_major(parent_rot, t(joints), pos)
         pos += g_pos[:, par]
         g_rot[:, joints] = rot
         g_pos[:, joints] = pos
     # (F, J, ·) views of the buffers: a copy would double the peak memory and the time
     return g_rot.transpose(2, 1, 0), g_pos.transpose(2, 1, 0)
+
+
+_TEMP_BUDGET_BYTES = 16 * 2**20
+
+
+def _parts(levels, size: int):
+    """Each level's (joints, parents) in parts of at most ``size`` joints."""
+    for joints, par in levels:
+        for i in range(0, joints.size, size):
+            yield joints[i : i + size], par[i : i + size]
 
 
 @lru_cache(maxsize=64)
