@@ -1,5 +1,6 @@
-"""The cone kernel's shortcuts (every rotation inside: swings within the ellipse's inner circle or
-inside their quadrant's ellipse) give bitwise the results of the full closest-point search."""
+"""The cone kernel's shortcuts (rotations whose swing is within the ellipse's inner circle or inside
+their quadrant's ellipse skip the closest-point search, row by row) give bitwise the results of the
+full closest-point search on every row."""
 
 from __future__ import annotations
 
@@ -24,12 +25,12 @@ def _rotations(scale: float, n: int = 400, seed: int = 0) -> np.ndarray:
 
 def _full_search(w, x, y, z, P, want):
     """The kernel without its shortcut (the quadrant test of the search itself always runs)."""
-    keep = K._inside_ellipse
-    K._inside_ellipse = lambda *args: False
+    keep = K._inside_rows
+    K._inside_rows = lambda th1, *args: np.zeros(np.shape(th1), dtype=bool)
     try:
         return K._kernel_cone(w, x, y, z, P, want)
     finally:
-        K._inside_ellipse = keep
+        K._inside_rows = keep
 
 
 def _assert_kernel_is_the_full_search(q, P, name):

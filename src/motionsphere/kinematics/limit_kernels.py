@@ -195,9 +195,14 @@ def _quadrants(th1: Array, th2: Array, half: tuple[Any, Any, Any, Any]) -> tuple
     return u, v, a, b, ra * ra + rb * rb > 1.0
 
 
-def _inside_ellipse(th1: Array, th2: Array, alpha: Array, P: _ConeParams) -> bool:
-    """Whether every chart point is inside the allowed ellipse (its closest point is itself, at
+def _inside_rows(th1: Array, th2: Array, alpha: Array, P: _ConeParams) -> NDArray[np.bool_]:
+    """Per chart point: whether it is inside the allowed ellipse (its closest point is itself, at
     distance 0): within the inner circle, or else by the quadrant test of the closest-point search."""
+    return (alpha <= P.rin) | ~_quadrants(th1, th2, P.half)[4]
+
+
+def _inside_ellipse(th1: Array, th2: Array, alpha: Array, P: _ConeParams) -> bool:
+    """Whether every chart point is inside the allowed ellipse (see :func:`_inside_rows`)."""
     return bool((alpha <= P.rin).all()) or not _quadrants(th1, th2, P.half)[4].any()
 
 
@@ -345,19 +350,40 @@ def _cone_swing_target(th1, th2, alpha, P: _ConeParams, shape):
     return c1.reshape(shape), c2.reshape(shape), dist.reshape(shape)
 
 
+def _take(value: Any, shape: tuple[int, ...], rows: NDArray[np.int64]) -> Any:
+    """A kernel parameter (a scalar, or an array broadcasting to ``shape``) at the flat ``rows``."""
+    return np.broadcast_to(value, shape).reshape(-1)[rows] if np.ndim(value) else value
+
+
+def _cone_params_at(P: _ConeParams, shape: tuple[int, ...], rows: NDArray[np.int64]) -> _ConeParams:
+    """The parameters of the rotations at the flat ``rows`` of ``shape`` (scalars stay scalars)."""
+    return _ConeParams(*(
+        tuple(_take(c, shape, rows) for c in f) if isinstance(f, tuple) else _take(f, shape, rows) for f in P
+    ))  # fmt: skip
+
+
 def _kernel_cone(w, x, y, z, P: _ConeParams, want_violation):
     shape = np.shape(w)
     th1, th2, alpha, sv, phi = _cone_chart(w, x, y, z, P)
     phi_c, dphi = _clamp_circular(phi, P.tlo, P.tspan)
     twist_ok = dphi <= INSIDE_TOL
-    # the usual case, every rotation inside: the input comes back unchanged. A swing within the
-    # ellipse's inner circle (|θ| = α) or its quadrant's ellipse needs no closest-point search.
-    if twist_ok.all() and _inside_ellipse(th1, th2, alpha, P):
-        return (w.copy(), x.copy(), y.copy(), z.copy()), (np.zeros(shape) if want_violation else None)
-    c1, c2, dist = _cone_swing_target(th1, th2, alpha, P, shape)
+    # a rotation whose twist is in range and whose swing is within the ellipse's inner circle
+    # (|θ| = α) or inside its quadrant's ellipse needs no closest-point search: it comes back
+    # unchanged. The search and the rebuild run on the other rows only (each row's result is its own).
+    quick = twist_ok & _inside_rows(th1, th2, alpha, P)
+    outs = [np.array(c, dtype=np.float64, order="C") for c in (w, x, y, z)]  # copies, flat views write
+    viol = np.zeros(shape) if want_violation else None
+    if quick.all():
+        return tuple(outs), viol
+    rows = np.flatnonzero(~quick)
+    Pr = _cone_params_at(P, shape, rows)
+    w, x, y, z, th1, th2, alpha, phi_c, twist_ok = (
+        np.reshape(a, -1)[rows] for a in (w, x, y, z, th1, th2, alpha, phi_c, twist_ok)
+    )
+    c1, c2, dist = _cone_swing_target(th1, th2, alpha, Pr, (len(rows),))
     inside = (dist <= INSIDE_TOL) & twist_ok
     if inside.all():
-        return (w.copy(), x.copy(), y.copy(), z.copy()), (np.zeros(shape) if want_violation else None)
+        return tuple(outs), viol
     # rebuild exp(c1 a1 + c2 a2) ⊗ exp(φ σ b), at most π - POLE_MARGIN of swing
     r = np.hypot(c1, c2)
     cap = math.pi - POLE_MARGIN
@@ -369,21 +395,22 @@ def _kernel_cone(w, x, y, z, P: _ConeParams, want_violation):
     g2 = g * c2
     ht = 0.5 * phi_c
     ct = np.cos(ht)
-    st = np.sin(ht) * P.sigma  # twist = (ct, st·b)
-    e_st = P.eps * st
+    st = np.sin(ht) * Pr.sigma  # twist = (ct, st·b)
+    e_st = Pr.eps * st
     C1 = ct * g1 + e_st * g2
     C2 = ct * g2 - e_st * g1
     Cb = sw * st
-    (a1x, a1y, a1z), (a2x, a2y, a2z), (bx, by, bz) = P.a1, P.a2, P.b
+    (a1x, a1y, a1z), (a2x, a2y, a2z), (bx, by, bz) = Pr.a1, Pr.a2, Pr.b
     W = sw * ct
     X = C1 * a1x + C2 * a2x + Cb * bx
     Y = C1 * a1y + C2 * a2y + Cb * by
     Z = C1 * a1z + C2 * a2z + Cb * bz
     W, X, Y, Z = _hemisphere(w, x, y, z, W, X, Y, Z)
-    out = (np.where(inside, w, W), np.where(inside, x, X), np.where(inside, y, Y), np.where(inside, z, Z))
-    if not want_violation:
-        return out, None
-    return out, np.where(inside, 0.0, _geodesic(w, x, y, z, W, X, Y, Z))
+    for out, old, new in zip(outs, (w, x, y, z), (W, X, Y, Z), strict=True):
+        out.reshape(-1)[rows] = np.where(inside, old, new)
+    if want_violation:
+        viol.reshape(-1)[rows] = np.where(inside, 0.0, _geodesic(w, x, y, z, W, X, Y, Z))
+    return tuple(outs), viol
 
 
 
