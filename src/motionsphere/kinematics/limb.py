@@ -288,7 +288,7 @@ def _hinge_turn(rig: _Rig, d: Array, h: Array, o_b: Array, o_c: Array) -> tuple[
 def _upper_inside(lim_a: Any, p_rot: Array, p_inv: Array, g_a: Array, q_a: Array, u: Array) -> None:
     """Turn the upper segment about the reach axes where its rotation leaves its limits (in place):
     the valid swivel nearest the hint, else the nearest allowed rotation."""
-    moved = lim_a.violation(q_a) > _VIOLATION_TOL
+    moved = ~lim_a._allows(q_a, _VIOLATION_TOL)
     if moved.any():
         rows = np.flatnonzero(moved)
         psi, found = _swivel(p_rot[rows], g_a[rows], u[rows], lim_a)
@@ -398,6 +398,10 @@ def _swivel(p_rot: Array, g_a: Array, u: Array, lim: Any) -> tuple[Array, NDArra
     a step). Where no swivel is valid, the least-violating sample, and ``found`` False there (the
     caller projects it). Tolani, Goswami & Badler (2000).
 
+    The search and the bisection only ask whether a swivel is valid (``JointLimit._allows``, the
+    answer of ``violation <= _VIOLATION_TOL`` without the projection where the answer is certain);
+    violation angles are worked out only for the rows no sample suits.
+
     Returns
     -------
     psi : ndarray, shape (m,) [rad]
@@ -406,44 +410,54 @@ def _swivel(p_rot: Array, g_a: Array, u: Array, lim: Any) -> tuple[Array, NDArra
     m = len(u)
     step = 2.0 * np.pi / _SWIVEL_SAMPLES
     p_inv = quat_conjugate(p_rot)
+    u_len = np.linalg.norm(u, axis=-1, keepdims=True)  # as quat_from_axis_angle normalises the axes
+
+    def rotations(angles: Array, rows: NDArray[np.int64]) -> Array:
+        """The upper joint's local rotations (k, 4) after swivels ``angles`` (k,) of ``rows`` (k,)."""
+        half = 0.5 * angles[:, None]
+        spin = np.concatenate((np.cos(half), np.sin(half) * u[rows] / u_len[rows]), axis=-1)
+        return quat_multiply(p_inv[rows], quat_multiply(spin, g_a[rows]))
 
     def violation(angles: Array, rows: NDArray[np.int64]) -> Array:
-        spin = quat_from_axis_angle(u[rows], angles)
-        q = quat_multiply(p_inv[rows], quat_multiply(spin, g_a[rows]))
-        return np.asarray(lim.violation(q), dtype=np.float64)
+        return np.asarray(lim.violation(rotations(angles, rows)), dtype=np.float64)
+
+    def valid(angles: Array, rows: NDArray[np.int64]) -> NDArray[np.bool_]:
+        return lim._allows(rotations(angles, rows), _VIOLATION_TOL)
 
     inside = np.zeros(m)
     outside = np.zeros(m)
     found = np.zeros(m, dtype=bool)
-    best_v = np.full(m, np.inf)
-    best_psi = np.zeros(m)
     pending = np.arange(m)
     half = _SWIVEL_SAMPLES // 2
-    for first in range(1, half + 1, _SWIVEL_STEPS_PER_CALL):
+    batches = [np.arange(first, min(first + _SWIVEL_STEPS_PER_CALL, half + 1))
+               for first in range(1, half + 1, _SWIVEL_STEPS_PER_CALL)]  # fmt: skip
+    for ks in batches:
         if not pending.size:
             break
-        ks = np.arange(first, min(first + _SWIVEL_STEPS_PER_CALL, half + 1))
         # candidates ordered by distance from the hint: +k1, -k1, +k2, -k2, ...
-        angles = (np.stack((ks, -ks), axis=1).reshape(-1) * step)[:, None]
-        v = violation(
-            np.broadcast_to(angles, (len(angles), pending.size)).reshape(-1), np.tile(pending, len(angles))
-        )
-        v = v.reshape(len(angles), pending.size)
-        j = np.argmin(v, axis=0)
-        better = v[j, np.arange(pending.size)] < best_v[pending]
-        best_v[pending[better]] = v[j, np.arange(pending.size)][better]
-        best_psi[pending[better]] = angles[j[better], 0]
-        ok = v <= _VIOLATION_TOL
+        angles = np.stack((ks, -ks), axis=1).reshape(-1) * step
+        ok = valid(np.repeat(angles, pending.size), np.tile(pending, len(angles)))
+        ok = ok.reshape(len(angles), pending.size)
         hit = ok.any(axis=0)
-        first_ok = np.argmax(ok, axis=0)[hit]  # the valid candidate closest to the hint
-        psi_in = angles[first_ok, 0]
+        psi_in = angles[np.argmax(ok, axis=0)[hit]]  # the valid candidate closest to the hint
         inside[pending[hit]] = psi_in
         outside[pending[hit]] = psi_in - np.sign(psi_in) * step
         found[pending[hit]] = True
         pending = pending[~hit]
+    best_v = np.full(m, np.inf)
+    best_psi = np.zeros(m)
     if pending.size:
-        # no sample was valid: a valid interval narrower than a step can only lie near the least
-        # violating sample, so narrow down on the violation's minimum there (ternary search)
+        # no sample was valid: the least violating one (the first, in the search order, of equals)
+        for ks in batches:
+            angles = np.stack((ks, -ks), axis=1).reshape(-1) * step
+            v = violation(np.repeat(angles, pending.size), np.tile(pending, len(angles)))
+            v = v.reshape(len(angles), pending.size)
+            j = np.argmin(v, axis=0)
+            better = v[j, np.arange(pending.size)] < best_v[pending]
+            best_v[pending[better]] = v[j, np.arange(pending.size)][better]
+            best_psi[pending[better]] = angles[j[better]]
+        # a valid interval narrower than a step can only lie near the least violating sample, so
+        # narrow down on the violation's minimum there (ternary search)
         center = best_psi[pending].copy()
         lo, hi = center - step, center + step
         hit = np.zeros(pending.size, dtype=bool)
@@ -471,7 +485,7 @@ def _swivel(p_rot: Array, g_a: Array, u: Array, lim: Any) -> tuple[Array, NDArra
         lo, hi = inside[rows], outside[rows]
         for _ in range(_SWIVEL_REFINE):
             mid = 0.5 * (lo + hi)
-            ok = violation(mid, rows) <= _VIOLATION_TOL
+            ok = valid(mid, rows)
             lo = np.where(ok, mid, lo)
             hi = np.where(ok, hi, mid)
         out[rows] = lo

@@ -181,9 +181,9 @@ def _ellipse_closest(u: Array, v: Array, a: Array, b: Array) -> tuple[Array, Arr
     return x * k, y * k
 
 
-def _quadrants(th1: Array, th2: Array, half: tuple[Any, Any, Any, Any]) -> tuple[Array, ...]:
-    """``|θ1|``, ``|θ2|``, the half-angles of each point's quadrant, and whether the point lies
-    outside its quadrant's ellipse (see :func:`_quadrant_ellipse`; any shapes that broadcast)."""
+def _quadrant_values(th1: Array, th2: Array, half: tuple[Any, Any, Any, Any]) -> tuple[Array, ...]:
+    """``|θ1|``, ``|θ2|``, the half-angles of each point's quadrant, and ``(θ1/A1)² + (θ2/A2)²``
+    in it (> 1: outside its quadrant's ellipse; any shapes that broadcast)."""
     a1p, a1n, a2p, a2n = half
     u = np.abs(th1)
     v = np.abs(th2)
@@ -192,7 +192,14 @@ def _quadrants(th1: Array, th2: Array, half: tuple[Any, Any, Any, Any]) -> tuple
     with np.errstate(divide="ignore", invalid="ignore"):
         ra = np.divide(u, a, out=np.zeros_like(u), where=u > 0.0)
         rb = np.divide(v, b, out=np.zeros_like(v), where=v > 0.0)
-    return u, v, a, b, ra * ra + rb * rb > 1.0
+    return u, v, a, b, ra * ra + rb * rb
+
+
+def _quadrants(th1: Array, th2: Array, half: tuple[Any, Any, Any, Any]) -> tuple[Array, ...]:
+    """``|θ1|``, ``|θ2|``, the half-angles of each point's quadrant, and whether the point lies
+    outside its quadrant's ellipse (see :func:`_quadrant_ellipse`; any shapes that broadcast)."""
+    u, v, a, b, s = _quadrant_values(th1, th2, half)
+    return u, v, a, b, s > 1.0
 
 
 def _inside_rows(th1: Array, th2: Array, alpha: Array, P: _ConeParams) -> NDArray[np.bool_]:
@@ -411,6 +418,61 @@ def _kernel_cone(w, x, y, z, P: _ConeParams, want_violation):
     if want_violation:
         viol.reshape(-1)[rows] = np.where(inside, 0.0, _geodesic(w, x, y, z, W, X, Y, Z))
     return tuple(outs), viol
+
+
+
+
+#: Largest tolerance [rad] :func:`_cone_allows` answers without the kernel where it is certain.
+ALLOWS_TOL_MAX = 1e-12
+#: Its margins: a swing whose quadrant value exceeds this is outside by at least 1e-5 of the
+#: smallest half-angle; a twist this far [rad] outside its range; swings this close [rad] to π
+#: and cones with a half-angle below the last one are left to the kernel.
+_CLEAR_OUT = (1.0 + 1e-5) ** 2
+_CLEAR_TWIST = 1e-6
+_CLEAR_POLE = 0.01
+_CLEAR_HALF = 0.01
+
+
+def _cone_allows(w, x, y, z, P: _ConeParams, tol: float) -> NDArray[np.bool_]:
+    """Whether the cone's violation of each rotation is at most ``tol`` (<= :data:`ALLOWS_TOL_MAX`):
+    the answer of ``_kernel_cone(...)[1] <= tol`` on every row, with the closest-point search and
+    the rebuild run only on the rows where the chart alone leaves it open.
+
+    Certain from the chart (scalar parameters, one joint):
+
+    * inside: the kernel's own test (twist in range, swing in the inner circle or inside its
+      quadrant's ellipse): violation 0.
+    * swing outside: quadrant value ``s >= (1 + 1e-5)²``, a swing ``α <= π - 0.01`` whose other
+      chart point the kernel does not try, half-angles >= 0.01. The allowed area is convex and
+      holds the disk of the smallest half-angle ``r``, so the chart distance to it is at least
+      ``(√s - 1)·r >= 1e-7`` (> :data:`INSIDE_TOL`); the projection's swing is the nearest point
+      ``c``, ``|c| <= α``; the violation is at least the angle between the bone directions of the
+      two swings, which by the spherical law of cosines is at least
+      ``0.86 · sin(π - 0.01)/(π - 0.01) · 1e-7 > 2e-10``.
+    * twist outside: the swing inside (so the projection keeps it), the twist more than 1e-6 rad
+      out of range and ``α <= π - 0.01`` (the twist is defined): the violation is the twist's
+      distance to its range, to round-off.
+    """
+    shape = np.shape(w)
+    th1, th2, alpha, sv, phi = _cone_chart(w, x, y, z, P)
+    phi_c, dphi = _clamp_circular(phi, P.tlo, P.tspan)
+    twist_ok = dphi <= INSIDE_TOL
+    s = _quadrant_values(th1, th2, P.half)[4]
+    swing_in = (alpha <= P.rin) | ~(s > 1.0)  # as _inside_rows
+    ok = twist_ok & swing_in
+    if ok.all():
+        return ok
+    regular = alpha <= math.pi - _CLEAR_POLE
+    swing_out = regular & (s >= _CLEAR_OUT) & ~(alpha > math.pi - 0.5 * P.rmax - 1e-12)
+    if not P.rin >= _CLEAR_HALF:
+        swing_out[...] = False
+    twist_out = regular & swing_in & (dphi > _CLEAR_TWIST)
+    open_ = ~(ok | swing_out | twist_out)
+    if open_.any():
+        rows = np.flatnonzero(open_)
+        comps = (np.reshape(c, -1)[rows] for c in (w, x, y, z))
+        ok.reshape(-1)[rows] = _kernel_cone(*comps, P, True)[1] <= tol
+    return ok.reshape(shape)
 
 
 

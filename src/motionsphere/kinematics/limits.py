@@ -76,6 +76,7 @@ if TYPE_CHECKING:
 from .limit_kernels import (
     _INNER_MARGIN,
     _PERP_TOL,
+    ALLOWS_TOL_MAX,
     INSIDE_TOL,
     KINDS,
     POLE_MARGIN,
@@ -85,6 +86,7 @@ from .limit_kernels import (
     _as_quaternions,
     _bone_direction,
     _circle_params,
+    _cone_allows,
     _cone_direction_distance,
     _ConeParams,
     _euler_direction_inside,
@@ -419,6 +421,15 @@ class JointLimit:
     def violation(self, q: ArrayLike) -> Array:
         """Geodesic angle [rad] between each rotation (..., 4) and its projection: shape (...), 0 inside."""
         return self._run(q, True, want_projection=False)[1]  # the projection is not stacked
+
+    def _allows(self, q: ArrayLike, tol: float) -> NDArray[np.bool_]:
+        """``violation(q) <= tol``, the same answer on every rotation (..., 4); for a cone and
+        ``tol <= 1e-12`` without the closest-point search where the chart alone decides it
+        (:func:`~.limit_kernels._cone_allows`)."""
+        if self.kind != "cone" or not tol <= ALLOWS_TOL_MAX:
+            return self.violation(q) <= tol
+        arr = _as_quaternions(q)
+        return _cone_allows(arr[..., 0], arr[..., 1], arr[..., 2], arr[..., 3], self._params, tol)
 
     def contains_direction(self, d: ArrayLike, tol: float = 0.0) -> NDArray[np.bool_]:
         """Whether bone directions lie in the allowed (swing) area, the Motion-Sphere's KCA.
