@@ -17,20 +17,26 @@ from numpy.typing import NDArray
 from .._cache import Memo
 from ..errors import MotionValueError
 from ..motion import Motion
-from ..rotations import (
-    cross,
-    quat_apply,
-    quat_conjugate,
-    quat_from_axis_angle,
-    quat_identity,
-    quat_multiply,
+from ..rotations import cross, quat_apply, quat_conjugate, quat_from_axis_angle, quat_multiply
+from .two_bone import (
+    _ABS_EPS,
+    _REL_EPS,
+    _automatic_pole_factors,
+    _bend_directions,
+    _distances,
+    _dot,
+    _norm,
+    _reach_axes,
 )
-from .two_bone import _automatic_pole, _bend_directions, _distances, _dot, _norm, _reach_axes
 
 if TYPE_CHECKING:
     from .limits import JointLimits
 
 Array = NDArray[np.float64]
+#: Vectors (3 components) and quaternions (w, x, y, z) as one array per component, each (n,), a
+#: scalar or an array broadcasting to (n,): the solver works on contiguous columns.
+Vec = tuple[Any, Any, Any]
+Quat = tuple[Any, Any, Any, Any]
 
 _SWIVEL_SAMPLES = 36  # swivel steps of 10°, searched outward from the hint
 _SWIVEL_STEPS_PER_CALL = 3  # steps each way per limits call (calls are costly, so are samples)
@@ -60,29 +66,100 @@ def _translations(motion: Motion, idx: NDArray[np.int64] | slice, j: int) -> Arr
     return motion.skeleton.offsets[j]
 
 
-def _parent_frame(motion: Motion, idx: NDArray[np.int64] | slice, joint: int) -> tuple[Array, Array]:
-    """World rotation (n, 4) of ``joint``'s parent and world position (n, 3) of ``joint``.
+# --- arithmetic on components: the formulas of motionsphere.rotations, term for term ----------------
+
+
+def _cols(a: Array) -> tuple[Any, ...]:
+    """The components of vectors or quaternions (..., k): k contiguous arrays (scalars for (k,))."""
+    if a.ndim == 1:
+        return tuple(float(c) for c in a)
+    return tuple(np.ascontiguousarray(a[..., i]) for i in range(a.shape[-1]))
+
+
+def _stacked(c: tuple[Any, ...], n: int) -> Array:
+    """Components back as one array (n, k)."""
+    return np.stack(np.broadcast_arrays(*(np.broadcast_to(x, (n,)) for x in c)), axis=-1)
+
+
+def _vdot(a: Vec, b: Vec) -> Any:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _qdot(a: Quat, b: Quat) -> Any:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3]
+
+
+def _vcross(a: Vec, b: Vec) -> Vec:
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _qmul(a: Quat, b: Quat) -> Quat:
+    """``a ⊗ b`` (:func:`~motionsphere.rotations.quat_multiply`)."""
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return (
+        aw * bw - ax * bx - ay * by - az * bz,
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+    )
+
+
+def _qapply(q: Quat, v: Vec) -> Vec:
+    """``q`` applied to ``v`` (:func:`~motionsphere.rotations.quat_apply`)."""
+    w, ux, uy, uz = q
+    vx, vy, vz = v
+    tx = 2.0 * (uy * vz - uz * vy)
+    ty = 2.0 * (uz * vx - ux * vz)
+    tz = 2.0 * (ux * vy - uy * vx)
+    return (
+        vx + w * tx + (uy * tz - uz * ty),
+        vy + w * ty + (uz * tx - ux * tz),
+        vz + w * tz + (ux * ty - uy * tx),
+    )
+
+
+def _qconj(q: Quat) -> Quat:
+    return (q[0], -q[1], -q[2], -q[3])
+
+
+def _add(a: Vec, b: Vec) -> Vec:
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+
+
+def _sub(a: Vec, b: Vec) -> Vec:
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+def _parent_frame(motion: Motion, idx: NDArray[np.int64] | slice, joint: int) -> tuple[Quat, Vec]:
+    """World rotation of ``joint``'s parent and world position of ``joint`` on the selected frames.
 
     Partial forward kinematics along the ancestors only (or a slice of the cached FK).
     """
     sk = motion.skeleton
     parent = int(sk.parents[joint])
     if "_fk" in motion.__dict__:  # the motion's FK is already cached: slice it
-        return motion.global_rotations[idx, parent], motion.global_positions[idx, joint]
+        return _cols(motion.global_rotations[idx, parent]), _cols(motion.global_positions[idx, joint])
     path = [parent]
     while sk.parents[path[-1]] >= 0:
         path.append(int(sk.parents[path[-1]]))
     path.reverse()
-    rot = motion.local_rotations[idx, path[0]]
-    pos = (
-        motion.root_positions[idx]
-        if path[0] == 0
-        else np.broadcast_to(_translations(motion, idx, path[0]), rot.shape[:-1] + (3,))
-    )
+    rot = _cols(motion.local_rotations[idx, path[0]])
+    if path[0] == 0:
+        pos = _cols(motion.root_positions[idx])
+    else:
+        pos = _cols(np.broadcast_to(_translations(motion, idx, path[0]), (len(rot[0]), 3)))
     for j in path[1:]:
-        pos = pos + quat_apply(rot, _translations(motion, idx, j))
-        rot = quat_multiply(rot, motion.local_rotations[idx, j])
-    return rot, pos + quat_apply(rot, _translations(motion, idx, joint))
+        pos = _add(pos, _qapply(rot, _cols(_translations(motion, idx, j))))
+        rot = _qmul(rot, _cols(motion.local_rotations[idx, j]))
+    return rot, _add(pos, _qapply(rot, _cols(_translations(motion, idx, joint))))
+
+
+def _translations(motion: Motion, idx: NDArray[np.int64] | slice, j: int) -> Array:
+    """Translation of joint ``j`` from its parent for the selected frames, (3,) or (n, 3) [m]."""
+    if motion.joint_translations is not None:
+        return motion.joint_translations[idx, j]
+    return motion.skeleton.offsets[j]
 
 
 @dataclass(frozen=True)
@@ -203,106 +280,171 @@ def _flexion_range(ch: _Chain, lim: Any) -> tuple[float, float, bool]:
 
 @dataclass(frozen=True)
 class _Current:
-    """The chain as the motion has it on the selected frames (n rows), what the solve starts from."""
+    """The chain as the motion has it on the selected frames (n rows), what the solve starts from;
+    every field as components (:data:`Quat`, :data:`Vec`)."""
 
-    p_rot: Array  # (n, 4) world rotation of the upper joint's parent
-    a: Array  # (n, 3) [m] world position of the upper joint
-    q0: tuple[Array, Array, Array]  # (n, 4) local rotations of the upper, mid and end joints
-    o_b: Array  # (3,) or (n, 3) [m] the mid and end joints' translations
-    o_c: Array
-    g_a0: Array  # (n, 4) world rotation of the upper segment
-    b0: Array | None  # (n, 3) [m] world mid and end joints, where the pole or the weight needs them
-    c0: Array | None
-    end_world: Array | None  # (n, 4) the end segment's world rotation to keep, if any
+    p_rot: Quat  # world rotation of the upper joint's parent
+    a: Vec  # [m] world position of the upper joint
+    q0: tuple[Quat, Quat, Quat]  # local rotations of the upper, mid and end joints
+    o_b: Vec  # [m] the mid and end joints' translations (scalars: the skeleton's offsets)
+    o_c: Vec
+    g_a0: Quat  # world rotation of the upper segment
+    b0: Vec | None  # [m] world mid and end joints, where the pole or the weight needs them
+    c0: Vec | None
+    end_world: Quat | None  # the end segment's world rotation to keep, if any
 
 
 def _current(motion: Motion, idx: Any, ch: _Chain, end_world: Array | None, need_current: bool,
              keep_end: bool) -> _Current:  # fmt: skip
     """The chain's current pose on the frames ``idx`` (partial FK along the chain only)."""
     p_rot, a = _parent_frame(motion, idx, ch.upper)
-    q0 = (motion.local_rotations[idx, ch.upper], motion.local_rotations[idx, ch.mid],
-          motion.local_rotations[idx, ch.end])  # fmt: skip
-    o_b = _translations(motion, idx, ch.mid)
-    o_c = _translations(motion, idx, ch.end)
-    g_a0 = quat_multiply(p_rot, q0[0])
+    rot = motion.local_rotations
+    q0 = (_cols(rot[idx, ch.upper]), _cols(rot[idx, ch.mid]), _cols(rot[idx, ch.end]))
+    o_b = _cols(_translations(motion, idx, ch.mid))
+    o_c = _cols(_translations(motion, idx, ch.end))
+    g_a0 = _qmul(p_rot, q0[0])
     b0 = c0 = None
+    ew = None if end_world is None else _cols(end_world)
     if need_current or keep_end:
-        g_b0 = quat_multiply(g_a0, q0[1])
+        g_b0 = _qmul(g_a0, q0[1])
         if keep_end:
-            end_world = quat_multiply(g_b0, q0[2])
+            ew = _qmul(g_b0, q0[2])
     if need_current:
-        b0 = a + quat_apply(g_a0, o_b)
-        c0 = b0 + quat_apply(g_b0, o_c)
-    return _Current(p_rot, a, q0, o_b, o_c, g_a0, b0, c0, end_world)
+        b0 = _add(a, _qapply(g_a0, o_b))
+        c0 = _add(b0, _qapply(g_b0, o_c))
+    return _Current(p_rot, a, q0, o_b, o_c, g_a0, b0, c0, ew)
 
 
-def _reach_direction(cur: _Current, ch: _Chain, rig: _Rig, target: Array, pole: Array | None) -> tuple[
-    Array, Array, Array
+def _unit(v: Vec, norm: Any) -> Vec:
+    return (v[0] / norm, v[1] / norm, v[2] / norm)
+
+
+def _reach_direction(cur: _Current, ch: _Chain, rig: _Rig, target: Vec, pole: Array | None) -> tuple[
+    Vec, Array, Vec
 ]:  # fmt: skip
-    """The reach axes ``u`` (n, 3), requested distances (n,) [m] and bend directions (n, 3).
+    """The reach axes ``u``, requested distances (n,) [m] and bend directions (unit, ⊥ ``u``).
 
     The pole is a given point, else the current bend direction (defined even when straight): the
     elbow/knee side of the root->tip line, plus a little of the side the rig's hinge bends to
-    (which alone defines it for a straight limb), carried along with the reach axis.
+    (which alone defines it for a straight limb), carried along with the reach axis. The rare
+    rows (a target on the root, a pole on the reach axis) go through :mod:`.two_bone`'s helpers.
     """
-    n = len(target)
-    p_rot, a = cur.p_rot, cur.a
-
-    def fallback(rows: NDArray[np.int64]) -> Array:
-        return quat_apply(p_rot[rows], ch.body_bend)
-
+    n = len(cur.p_rot[0])
+    a = cur.a
     scale_n = np.broadcast_to(rig.scale, (n,))
     if pole is None:
-        ac = cur.c0 - a
-        ac = ac / np.maximum(_norm(ac), 1e-300)[..., None]
-        w0 = (cur.b0 - a) + (0.1 * _norm(cur.o_b))[..., None] * quat_apply(cur.g_a0, rig.w_bone)
-        w0 = w0 - _dot(w0, ac)[..., None] * ac
-        u, d_req = _reach_axes(a, target, w0, scale_n)
-        pole_vec = _automatic_pole(ac, w0, u, quat_apply(p_rot, ch.body_bend))
+        ac = _sub(cur.c0, a)
+        ac = _unit(ac, np.maximum(np.sqrt(_vdot(ac, ac)), 1e-300))
+        lift = 0.1 * np.sqrt(_vdot(cur.o_b, cur.o_b))
+        wb = _qapply(cur.g_a0, _cols(rig.w_bone))
+        w0 = _sub(cur.b0, a)
+        w0 = (w0[0] + lift * wb[0], w0[1] + lift * wb[1], w0[2] + lift * wb[2])
+        d = _vdot(w0, ac)
+        w0 = (w0[0] - d * ac[0], w0[1] - d * ac[1], w0[2] - d * ac[2])
+        u, d_req = _axes(a, target, w0, scale_n)
+        pole_vec = _carried_pole(ac, w0, u, _qapply(cur.p_rot, _cols(ch.body_bend)))
     else:
-        pole_vec = pole - a
-        u, d_req = _reach_axes(a, target, pole_vec, scale_n)
-    return u, d_req, _bend_directions(u, pole_vec, fallback, scale_n)
+        pole_vec = _sub(_cols(pole), a)
+        u, d_req = _axes(a, target, pole_vec, scale_n)
+    d = _vdot(pole_vec, u)
+    v = (pole_vec[0] - d * u[0], pole_vec[1] - d * u[1], pole_vec[2] - d * u[2])
+    vn = np.sqrt(_vdot(v, v))
+    ok = vn > np.maximum(_REL_EPS * np.sqrt(_vdot(pole_vec, pole_vec)), _ABS_EPS * scale_n)
+    if ok.all():
+        return u, d_req, _unit(v, vn)
+
+    def fallback(rows: NDArray[np.int64]) -> Array:
+        return quat_apply(_stacked(cur.p_rot, n)[rows], ch.body_bend)
+
+    vhat = _bend_directions(_stacked(u, n), _stacked(pole_vec, n), fallback, scale_n)
+    return u, d_req, _cols(vhat)
 
 
-def _hinge_turn(rig: _Rig, d: Array, h: Array, o_b: Array, o_c: Array) -> tuple[Array, Array, Array, Array]:
+def _axes(a: Vec, target: Vec, pole_vec: Vec, scale: Array) -> tuple[Vec, Array]:
+    """:func:`.two_bone._reach_axes` on components."""
+    diff = _sub(target, a)
+    d_req = np.sqrt(_vdot(diff, diff))
+    tiny = d_req <= _ABS_EPS * scale
+    if not tiny.any():
+        return _unit(diff, d_req), d_req
+    n = len(d_req)
+    u, d_req = _reach_axes(_stacked(a, n), _stacked(target, n), _stacked(pole_vec, n), scale)
+    return _cols(u), d_req
+
+
+def _carried_pole(u0: Vec, w0: Vec, u: Vec, body: Vec) -> Vec:
+    """:func:`.two_bone._automatic_pole` on components (the body convention given)."""
+    nz = np.sqrt(_vdot(u0, u0)) > 0
+    u0 = tuple(np.where(nz, c0, c) for c0, c in zip(u0, u, strict=True))
+    c = _vdot(u0, u)
+    k = _vcross(u0, u)
+    opposite = 1.0 + c <= 1e-12
+    f = _vdot(k, w0) / np.where(opposite, 1.0, 1.0 + c)
+    kw = _vcross(k, w0)
+    wt = tuple(c * w + x + kk * f for w, x, kk in zip(w0, kw, k, strict=True))
+    if opposite.any():
+        wt = tuple(np.where(opposite, w, t) for w, t in zip(w0, wt, strict=True))
+    wn = np.sqrt(_vdot(wt, wt))
+    wt = _unit(wt, np.where(wn > 0, wn, 1.0))
+    keep, lean = _automatic_pole_factors(c)
+    return tuple(keep * t + lean * b for t, b in zip(wt, body, strict=True))
+
+
+def _hinge_turn(rig: _Rig, d: Array, h: Array, o_b: Vec, o_c: Vec) -> tuple[Quat, Vec, Vec, Vec]:
     """The mid joint's turn for distances ``d`` (n,) [m], from the law of cosines on the rig's
-    branch θ >= θ*: its local rotation (n, 4), the tip in the upper segment's frame (n, 3) and the
-    segment's tip and bend directions there (unit, (n, 3))."""
-    n = len(d)
+    branch θ >= θ*: its local rotation, the tip in the upper segment's frame and the segment's tip
+    and bend directions there (unit), all as components."""
     c = np.clip((d * d - rig.k) / (2.0 * rig.r), -1.0, 1.0)
     theta = np.clip(rig.theta_star + np.arccos(c), rig.lo, rig.hi)
     half = 0.5 * theta
-    q_b = np.empty((n, 4))
-    q_b[:, 0] = np.cos(half)
-    q_b[:, 1:] = np.sin(half)[:, None] * h
-    oc_h = _dot(o_c, h)[..., None] * h  # Rodrigues, with o_c split along and across the hinge
-    oc_p = o_c - oc_h
-    tip_local = (o_b + oc_h) + np.cos(theta)[:, None] * oc_p + np.sin(theta)[:, None] * cross(rig.h_b, oc_p)
-    e1 = tip_local / _norm(tip_local)[..., None]
-    w_loc = cross(np.broadcast_to(h, e1.shape), e1)
-    w_loc = rig.sigma * w_loc / _norm(w_loc)[..., None]
+    sh = np.sin(half)
+    hx, hy, hz = (float(x) for x in h)
+    q_b = (np.cos(half), sh * hx, sh * hy, sh * hz)
+    dh = _vdot(o_c, (hx, hy, hz))  # Rodrigues, with o_c split along and across the hinge
+    oc_h = (dh * hx, dh * hy, dh * hz)
+    oc_p = _sub(o_c, oc_h)
+    ct, st = np.cos(theta), np.sin(theta)
+    side = _vcross(_cols(rig.h_b), oc_p)
+    base = _add(o_b, oc_h)
+    tip_local = tuple(b + ct * p + st * x for b, p, x in zip(base, oc_p, side, strict=True))
+    e1 = _unit(tip_local, np.sqrt(_vdot(tip_local, tip_local)))
+    w_loc = _vcross((hx, hy, hz), e1)
+    sigma, w_len = rig.sigma[..., 0], np.sqrt(_vdot(w_loc, w_loc))
+    w_loc = tuple(sigma * w / w_len for w in w_loc)
     return q_b, tip_local, e1, w_loc
 
 
-def _upper_inside(lim_a: Any, p_rot: Array, p_inv: Array, g_a: Array, q_a: Array, u: Array) -> None:
-    """Turn the upper segment about the reach axes where its rotation leaves its limits (in place):
-    the valid swivel nearest the hint, else the nearest allowed rotation."""
-    moved = ~lim_a._allows(q_a, _VIOLATION_TOL)
-    if moved.any():
-        rows = np.flatnonzero(moved)
-        psi, found = _swivel(p_rot[rows], g_a[rows], u[rows], lim_a)
-        spin = quat_from_axis_angle(u[rows], psi)
-        q_new = quat_multiply(p_inv[rows], quat_multiply(spin, g_a[rows]))
-        if not found.all():  # no valid swivel: the nearest allowed shoulder/hip
-            q_new[~found] = lim_a.project(q_new[~found])
-        q_a[rows] = q_new
-        g_a[rows] = quat_multiply(p_rot[rows], q_new)
+def _upper_inside(lim_a: Any, p_rot: Quat, g_a: Quat, q_a: Quat, u: Vec) -> tuple[Quat, Quat]:
+    """The upper segment turned about the reach axes where its rotation leaves its limits: the
+    valid swivel nearest the hint, else the nearest allowed rotation. Returns ``(g_a, q_a)``."""
+    n = len(u[0])
+    moved = ~lim_a._allows(_stacked(q_a, n), _VIOLATION_TOL)
+    if not moved.any():
+        return g_a, q_a
+    rows = np.flatnonzero(moved)
+    p_rows = _stacked(tuple(np.broadcast_to(c, (n,))[rows] for c in p_rot), len(rows))
+    g_rows = _stacked(tuple(c[rows] for c in g_a), len(rows))
+    u_rows = _stacked(tuple(c[rows] for c in u), len(rows))
+    psi, found = _swivel(p_rows, g_rows, u_rows, lim_a)
+    spin = quat_from_axis_angle(u_rows, psi)
+    q_new = quat_multiply(quat_conjugate(p_rows), quat_multiply(spin, g_rows))
+    if not found.all():  # no valid swivel: the nearest allowed shoulder/hip
+        q_new[~found] = lim_a.project(q_new[~found])
+    g_new = quat_multiply(p_rows, q_new)
+    q_a, g_a = tuple(np.array(c) for c in q_a), tuple(np.array(c) for c in g_a)
+    for i in range(4):
+        q_a[i][rows] = q_new[:, i]
+        g_a[i][rows] = g_new[:, i]
+    return g_a, q_a
 
 
-def _same_side(q: Array, q0: Array) -> Array:
-    """``q`` in the hemisphere of ``q0``, so that the edited series has no sign jumps."""
-    return np.where((_dot(q, q0) < 0.0)[..., None], -q, q)
+def _same_side(q: Quat, q0: Quat, n: int) -> Array:
+    """``q`` (n, 4) in the hemisphere of ``q0``, so that the edited series has no sign jumps."""
+    out = _stacked(q, n)
+    flip = _qdot(q, q0) < 0.0
+    if np.any(flip):
+        out[np.broadcast_to(flip, (n,))] *= -1.0
+    return out
 
 
 def _solve_limb(
@@ -323,6 +465,7 @@ def _solve_limb(
 
     Rig vectors (offsets, hinge axis) stay (3,) when the skeleton's offsets are used, so the rig
     constants are computed once; per-frame joint translations make them (n, 3) and it all broadcasts.
+    The chain is solved on components (one contiguous array per coordinate).
     """
     n = len(targets)
     h = ch.hinge
@@ -331,61 +474,67 @@ def _solve_limb(
     need_current = pole is None or weight != 1.0
     keep_end = keep_end_orientation and end_world is None and not end_locked
     cur = _current(motion, idx, ch, end_world, need_current, keep_end)
-    target = cur.c0 + weight * (targets - cur.c0) if weight != 1.0 else np.broadcast_to(targets, (n, 3))
+    target = _cols(np.broadcast_to(targets, (n, 3)))
+    if weight != 1.0:
+        target = tuple(c0 + weight * (t - c0) for c0, t in zip(cur.c0, target, strict=True))
 
-    rig = _rig_of(cur.o_b, cur.o_c, ch, None if limits is None else limits[names[ch.mid]])
+    o_b, o_c = (_translations(motion, idx, j) for j in (ch.mid, ch.end))
+    rig = _rig_of(o_b, o_c, ch, None if limits is None else limits[names[ch.mid]])
     u, d_req, vhat = _reach_direction(cur, ch, rig, target, pole)
     q_b, tip_local, e1, w_loc = _hinge_turn(rig, _distances(d_req, rig.d_min, rig.d_max, soft), h, cur.o_b,
                                             cur.o_c)  # fmt: skip
 
     # upper segment: local tip direction e1 -> u, local bend direction w_loc -> vhat
     g_a = _align(e1, w_loc, u, vhat)
-    p_inv = quat_conjugate(cur.p_rot)
-    q_a = quat_multiply(p_inv, g_a)
+    q_a = _qmul(_qconj(cur.p_rot), g_a)
     if limits is not None:
         if rig.project_mid:
-            q_b = limits[names[ch.mid]].project(q_b)
-            tip_local = cur.o_b + quat_apply(q_b, cur.o_c)
-        _upper_inside(limits[names[ch.upper]], cur.p_rot, p_inv, g_a, q_a, u)
+            q_b = _cols(limits[names[ch.mid]].project(_stacked(q_b, n)))
+            tip_local = _add(cur.o_b, _qapply(q_b, cur.o_c))
+        g_a, q_a = _upper_inside(limits[names[ch.upper]], cur.p_rot, g_a, q_a, u)
 
     q_a0, q_b0, q_c0 = cur.q0
     if end_locked:  # a rigid hand/foot: its only allowed rotation is the identity
-        q_c = quat_identity((n,))
+        q_c: Quat = (np.ones(n), np.zeros(n), np.zeros(n), np.zeros(n))
     elif keep_end_orientation:
-        q_c = quat_multiply(quat_conjugate(quat_multiply(g_a, q_b)), cur.end_world)
+        q_c = _qmul(_qconj(_qmul(g_a, q_b)), cur.end_world)
         if limits is not None:
-            q_c = limits[names[ch.end]].project(q_c)
+            q_c = _cols(limits[names[ch.end]].project(_stacked(q_c, n)))
     else:
         q_c = q_c0
-    tip = cur.a + quat_apply(g_a, tip_local)
-    reached = _norm(tip - target) < tol
-    return _LimbSolution(_same_side(q_a, q_a0), _same_side(q_b, q_b0), _same_side(q_c, q_c0), tip, reached)
+    tip = _add(cur.a, _qapply(g_a, tip_local))
+    miss = _sub(tip, target)
+    reached = np.sqrt(_vdot(miss, miss)) < tol
+    return _LimbSolution(_same_side(q_a, q_a0, n), _same_side(q_b, q_b0, n), _same_side(q_c, q_c0, n),
+                         _stacked(tip, n), reached)  # fmt: skip
 
 
-def _align(e1: Array, w1: Array, u: Array, v: Array) -> Array:
-    """Rotations (n, 4) taking the orthonormal pairs (e1, w1) onto (u, v).
+def _align(e1: Vec, w1: Vec, u: Vec, v: Vec) -> Quat:
+    """Rotations taking the orthonormal pairs (e1, w1) onto (u, v), as components.
 
     The shortest arc e1 -> u, then a turn about u that brings the image of w1 onto v.
     """
-    e1 = np.broadcast_to(e1, u.shape)
-    dot = _dot(e1, u)
-    q1 = np.concatenate(((1.0 + dot)[..., None], cross(e1, u)), axis=-1)
+    n = len(u[0])
+    e1 = tuple(np.broadcast_to(c, (n,)) for c in e1)
+    dot = _vdot(e1, u)
+    q1 = (1.0 + dot, *_vcross(e1, u))
     opposite = dot < -1.0 + 1e-12
     if opposite.any():  # 180° about an axis perpendicular to e1; w1 is one
-        q1[opposite] = np.concatenate(
-            (np.zeros((int(opposite.sum()), 1)), np.broadcast_to(w1, u.shape)[opposite]), -1
-        )
-    q1 /= _norm(q1)[..., None]
-    w = quat_apply(q1, w1)
+        w1b = tuple(np.broadcast_to(c, (n,)) for c in w1)
+        q1 = (np.where(opposite, 0.0, q1[0]),
+              *(np.where(opposite, w, q) for w, q in zip(w1b, q1[1:], strict=True)))  # fmt: skip
+    q1n = np.sqrt(_qdot(q1, q1))
+    q1 = tuple(c / q1n for c in q1)
+    w = _qapply(q1, w1)
     # the turn about u by phi, from (cos phi, sin phi) by the half-way vector: no trigonometry
-    x, y = _dot(w, v), _dot(u, cross(w, v))
-    q2 = np.empty(q1.shape)
-    q2[:, 0] = np.hypot(x, y) + x
-    q2[:, 1:] = y[:, None] * u
-    flip = q2[:, 0] <= 1e-15  # phi = 180°: half-way vector undefined
-    q2[flip] = np.concatenate((np.zeros((int(flip.sum()), 1)), u[flip]), axis=-1)
-    q2 /= _norm(q2)[:, None]
-    return quat_multiply(q2, q1)
+    x, y = _vdot(w, v), _vdot(u, _vcross(w, v))
+    q2 = (np.hypot(x, y) + x, y * u[0], y * u[1], y * u[2])
+    flip = q2[0] <= 1e-15  # phi = 180°: half-way vector undefined
+    if flip.any():
+        q2 = (np.where(flip, 0.0, q2[0]), *(np.where(flip, uc, q) for uc, q in zip(u, q2[1:], strict=True)))
+    q2n = np.sqrt(_qdot(q2, q2))
+    q2 = tuple(c / q2n for c in q2)
+    return _qmul(q2, q1)
 
 
 def _swivel(p_rot: Array, g_a: Array, u: Array, lim: Any) -> tuple[Array, NDArray[np.bool_]]:

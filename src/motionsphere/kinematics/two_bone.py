@@ -155,8 +155,15 @@ def _automatic_pole(u0: Array, w0: Array, u: Array, body: Array | None) -> Array
         return wt
     wn = _norm(wt)
     wt = wt / np.where(wn > 0, wn, 1.0)[..., None]
-    wf = (np.clip(1.0 - (1.0 + c) / _AUTO_POLE_BLEND, 0.0, 1.0) ** 2)[..., None]
-    return (1.0 - wf) * wt + wf * body
+    keep, lean = _automatic_pole_factors(c)
+    return keep[..., None] * wt + lean[..., None] * body
+
+
+def _automatic_pole_factors(c: Array) -> tuple[Array, Array]:
+    """Weights of the carried bend direction and of the body convention in an automatic pole, from
+    the cosine ``c`` of the reach axis' turn: the body convention leans in near a half-turn."""
+    lean = np.clip(1.0 - (1.0 + c) / _AUTO_POLE_BLEND, 0.0, 1.0) ** 2
+    return 1.0 - lean, lean
 
 
 def as_points(value: ArrayLike, n: int | None, name: str) -> Array:
