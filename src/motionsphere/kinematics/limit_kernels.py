@@ -429,7 +429,7 @@ ALLOWS_TOL_MAX = 1e-12
 #: and cones with a half-angle below the last one are left to the kernel.
 _CLEAR_OUT = (1.0 + 1e-5) ** 2
 _CLEAR_TWIST = 1e-6
-_CLEAR_POLE = 0.01
+_CLEAR_POLE = 0.02
 _CLEAR_HALF = 0.01
 
 
@@ -438,20 +438,20 @@ def _cone_allows(w, x, y, z, P: _ConeParams, tol: float) -> NDArray[np.bool_]:
     the answer of ``_kernel_cone(...)[1] <= tol`` on every row, with the closest-point search and
     the rebuild run only on the rows where the chart alone leaves it open.
 
-    Certain from the chart (scalar parameters, one joint):
+    Certain from the chart (scalar parameters, one joint), for swings ``α <= π - 0.02``:
 
     * inside: the kernel's own test (twist in range, swing in the inner circle or inside its
       quadrant's ellipse): violation 0.
-    * swing outside: quadrant value ``s >= (1 + 1e-5)²``, a swing ``α <= π - 0.01`` whose other
-      chart point the kernel does not try, half-angles >= 0.01. The allowed area is convex and
-      holds the disk of the smallest half-angle ``r``, so the chart distance to it is at least
-      ``(√s - 1)·r >= 1e-7`` (> :data:`INSIDE_TOL`); the projection's swing is the nearest point
-      ``c``, ``|c| <= α``; the violation is at least the angle between the bone directions of the
-      two swings, which by the spherical law of cosines is at least
-      ``0.86 · sin(π - 0.01)/(π - 0.01) · 1e-7 > 2e-10``.
-    * twist outside: the swing inside (so the projection keeps it), the twist more than 1e-6 rad
-      out of range and ``α <= π - 0.01`` (the twist is defined): the violation is the twist's
-      distance to its range, to round-off.
+    * swing outside: quadrant value ``s >= (1 + 1e-5)²`` and half-angles >= 0.01 (smallest
+      ``r``). The allowed area R is convex and holds the disk of radius ``r``, so the chart point
+      θ (``|θ| = α``) is at least ``ε = (√s - 1)·r >= 1e-7`` (> :data:`INSIDE_TOL`) from it; the
+      other chart point the kernel may try, at ``2π - α``, is at least 0.02 from R (which lies
+      within π). The projection's swing ``y`` is in R (R is star-shaped, so also after the cap at
+      π - 1e-6). The violation is at least the angle ``D`` between the bone directions of θ and
+      ``y``: ``D >= |y| - α >= 0.01`` if ``|y| >= π - 0.01``, else, by the spherical law of
+      cosines, ``D >= 0.866 · sin(π - 0.01)/(π - 0.01) · ε > 2.7e-10``.
+    * twist outside: the swing inside (so the projection keeps it) and the twist more than 1e-6
+      rad out of range: the violation is the twist's distance to its range, to round-off.
     """
     shape = np.shape(w)
     th1, th2, alpha, sv, phi = _cone_chart(w, x, y, z, P)
@@ -463,7 +463,7 @@ def _cone_allows(w, x, y, z, P: _ConeParams, tol: float) -> NDArray[np.bool_]:
     if ok.all():
         return ok
     regular = alpha <= math.pi - _CLEAR_POLE
-    swing_out = regular & (s >= _CLEAR_OUT) & ~(alpha > math.pi - 0.5 * P.rmax - 1e-12)
+    swing_out = regular & (s >= _CLEAR_OUT)
     if not P.rin >= _CLEAR_HALF:
         swing_out[...] = False
     twist_out = regular & swing_in & (dphi > _CLEAR_TWIST)
