@@ -8,6 +8,7 @@ whole skeleton, grouped by kind. Only :mod:`.limits` uses them.
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import TYPE_CHECKING, Any, NamedTuple
 
@@ -424,33 +425,123 @@ def _kernel_cone(w, x, y, z, P: _ConeParams, want_violation):
 
 #: Largest tolerance [rad] :func:`_cone_allows` answers without the kernel where it is certain.
 ALLOWS_TOL_MAX = 1e-12
-#: Its margins: a swing whose quadrant value exceeds this is outside by at least 1e-5 of the
-#: smallest half-angle; a twist this far [rad] outside its range; swings this close [rad] to π
-#: and cones with a half-angle below the last one are left to the kernel.
-_CLEAR_OUT = (1.0 + 1e-5) ** 2
-_CLEAR_TWIST = 1e-6
+#: Its margins: a swing at least this far [rad] outside the allowed area (in the chart); a twist
+#: this far [rad] outside its range; swings this close [rad] to π and cones with a half-angle
+#: below the last one are left to the kernel.
+_CLEAR_DIST = 1e-8
+_CLEAR_TWIST = 1e-8
 _CLEAR_POLE = 0.02
 _CLEAR_HALF = 0.01
 
 
+def _clear_out(P: _ConeParams) -> float:
+    """The quadrant value beyond which a chart point is at least :data:`_CLEAR_DIST` outside the
+    allowed area (whose smallest half-angle is at least ``P.rin``)."""
+    return (1.0 + _CLEAR_DIST / P.rin) ** 2
+
+
+#: Relative margin [rad, or of a quadrant value] by which :func:`_cone_allows`'s quick chart
+#: must clear a test to answer for the kernel's chart (the two differ by a few ulp).
+_QUICK_MARGIN = 1e-9
+
+
+@functools.lru_cache(maxsize=64)
+def _quick_constants(P: _ConeParams) -> tuple[float, ...] | None:
+    """The cosines and sines of the half-angle bounds the quick chart compares against, or None
+    when the quick chart does not apply (a half-angle below 0.01, a twist range reaching ±π)."""
+    if min(P.half) < _CLEAR_HALF:
+        return None
+    m = _QUICK_MARGIN
+    free_twist = not math.isfinite(P.tspan)
+    lo, hi = (0.0, 0.0) if free_twist else (P.tlo, P.tlo + P.tspan)
+    if not -math.pi + 0.1 < lo <= hi < math.pi - 0.1:
+        return None
+    bounds = (
+        0.5 * (P.rin - m),  # inside the inner circle
+        0.5 * (math.pi - _CLEAR_POLE - m),  # a regular swing
+        0.5 * lo + m, 0.5 * hi - m,  # the twist inside
+        0.5 * lo - 0.5 * _CLEAR_TWIST - m, 0.5 * hi + 0.5 * _CLEAR_TWIST + m,  # the twist outside
+    )  # fmt: skip
+    out: list[float] = [1.0 if free_twist else 0.0]
+    for b in bounds:
+        out += [math.cos(b), math.sin(b)]
+    return tuple(out)
+
+
 def _cone_allows(w, x, y, z, P: _ConeParams, tol: float) -> NDArray[np.bool_]:
     """Whether the cone's violation of each rotation is at most ``tol`` (<= :data:`ALLOWS_TOL_MAX`):
-    the answer of ``_kernel_cone(...)[1] <= tol`` on every row, with the closest-point search and
-    the rebuild run only on the rows where the chart alone leaves it open.
+    the answer of ``_kernel_cone(...)[1] <= tol`` on every row.
+
+    A quick chart (one arctangent; the twist and the inner circle by sign tests on the half-angle
+    forms ``Y cos β - X sin β``; no scale: the rows need not be unit) answers the rows that clear
+    the tests of :func:`_cone_allows_exact` by :data:`_QUICK_MARGIN`, much more than the few ulp
+    by which the two charts differ; the others go to that function.
+    """
+    K = _quick_constants(P)
+    if K is None:
+        return _cone_allows_exact(w, x, y, z, P, tol)
+    free_twist, c_in, s_in, c_reg, s_reg, c_tlo, s_tlo, c_thi, s_thi, c_olo, s_olo, c_ohi, s_ohi = K
+    shape = np.shape(w)
+    (a1x, a1y, a1z), (a2x, a2y, a2z), (bx, by, bz) = P.a1, P.a2, P.b
+    sign = np.where(w < 0.0, -1.0, 1.0)
+    wa = w * sign
+    v1 = (x * a1x + y * a1y + z * a1z) * sign
+    v2 = (x * a2x + y * a2y + z * a2z) * sign
+    p = (x * bx + y * by + z * bz) * sign
+    sv = np.sqrt(v1 * v1 + v2 * v2)
+    n = np.sqrt(wa * wa + p * p)
+    # swing α = 2·atan2(sv, n): inside the inner circle, regular (away from π)
+    in_circle = sv * c_in - n * s_in < 0.0
+    regular = sv * c_reg - n * s_reg < 0.0
+    # twist φ = 2·atan2(σp, w): inside its range, or out by more than _CLEAR_TWIST
+    t = P.sigma * p
+    if free_twist:
+        twist_in = np.ones(shape, dtype=bool)
+        twist_out = np.zeros(shape, dtype=bool)
+    else:
+        twist_in = (t * c_tlo - wa * s_tlo > 0.0) & (t * c_thi - wa * s_thi < 0.0)
+        twist_out = (t * c_olo - wa * s_olo < 0.0) | (t * c_ohi - wa * s_ohi > 0.0)
+    # the quadrant value of the chart point θ = α·(w v1 - ε p v2, w v2 + ε p v1)/(sv n)
+    alpha = 2.0 * np.arctan2(sv, n)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k = alpha / (sv * n)
+    eps_p = P.eps * p
+    th1 = k * (wa * v1 - eps_p * v2)
+    th2 = k * (wa * v2 + eps_p * v1)
+    a1p, a1n, a2p, a2n = P.half
+    r1 = th1 / np.where(th1 >= 0.0, a1p, a1n)
+    r2 = th2 / np.where(th2 >= 0.0, a2p, a2n)
+    q = r1 * r1 + r2 * r2  # NaN where sv = 0: then in_circle holds
+    swing_in = in_circle | (q < 1.0 - _QUICK_MARGIN)
+    ok = twist_in & swing_in
+    certain = ok | (regular & (q > _clear_out(P) + _QUICK_MARGIN)) | (regular & swing_in & twist_out)
+    certain &= n > 1e-6  # the twist is defined (the kernel takes it as 0 within 1e-9 of a swing of π)
+    if certain.all():
+        return ok
+    rows = np.flatnonzero(~certain)
+    comps = (np.reshape(c, -1)[rows] for c in (w, x, y, z))
+    ok.reshape(-1)[rows] = _cone_allows_exact(*comps, P, tol)
+    return ok
+
+
+def _cone_allows_exact(w, x, y, z, P: _ConeParams, tol: float) -> NDArray[np.bool_]:
+    """Whether the cone's violation of each rotation is at most ``tol`` (<= :data:`ALLOWS_TOL_MAX`):
+    the answer of ``_kernel_cone(...)[1] <= tol`` on every row, from the kernel's own chart, with
+    the closest-point search and the rebuild run only on the rows where the chart leaves it open.
 
     Certain from the chart (scalar parameters, one joint), for swings ``α <= π - 0.02``:
 
     * inside: the kernel's own test (twist in range, swing in the inner circle or inside its
       quadrant's ellipse): violation 0.
-    * swing outside: quadrant value ``s >= (1 + 1e-5)²`` and half-angles >= 0.01 (smallest
-      ``r``). The allowed area R is convex and holds the disk of radius ``r``, so the chart point
-      θ (``|θ| = α``) is at least ``ε = (√s - 1)·r >= 1e-7`` (> :data:`INSIDE_TOL`) from it; the
+    * swing outside: quadrant value ``s >= (1 + 1e-8/r)²``, ``r`` the smallest half-angle (at least
+      0.01). The allowed area R is convex and holds the disk of radius ``r``, so the chart point θ
+      (``|θ| = α``) is at least ``ε = (√s - 1)·r >= 1e-8`` (> :data:`INSIDE_TOL`) from it; the
       other chart point the kernel may try, at ``2π - α``, is at least 0.02 from R (which lies
       within π). The projection's swing ``y`` is in R (R is star-shaped, so also after the cap at
       π - 1e-6). The violation is at least the angle ``D`` between the bone directions of θ and
       ``y``: ``D >= |y| - α >= 0.01`` if ``|y| >= π - 0.01``, else, by the spherical law of
-      cosines, ``D >= 0.866 · sin(π - 0.01)/(π - 0.01) · ε > 2.7e-10``.
-    * twist outside: the swing inside (so the projection keeps it) and the twist more than 1e-6
+      cosines, ``D >= 0.866 · sin(π - 0.01)/(π - 0.01) · ε > 2.7e-11``.
+    * twist outside: the swing inside (so the projection keeps it) and the twist more than 1e-8
       rad out of range: the violation is the twist's distance to its range, to round-off.
     """
     shape = np.shape(w)
@@ -463,9 +554,10 @@ def _cone_allows(w, x, y, z, P: _ConeParams, tol: float) -> NDArray[np.bool_]:
     if ok.all():
         return ok
     regular = alpha <= math.pi - _CLEAR_POLE
-    swing_out = regular & (s >= _CLEAR_OUT)
-    if not P.rin >= _CLEAR_HALF:
-        swing_out[...] = False
+    if P.rin >= _CLEAR_HALF:
+        swing_out = regular & (s >= _clear_out(P))
+    else:
+        swing_out = np.zeros(shape, dtype=bool)
     twist_out = regular & swing_in & (dphi > _CLEAR_TWIST)
     open_ = ~(ok | swing_out | twist_out)
     if open_.any():
