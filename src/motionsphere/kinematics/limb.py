@@ -558,20 +558,24 @@ def _swivel(p_rot: Array, g_a: Array, u: Array, lim: Any) -> tuple[Array, NDArra
     """
     m = len(u)
     step = 2.0 * np.pi / _SWIVEL_SAMPLES
-    p_inv = quat_conjugate(p_rot)
-    u_len = np.linalg.norm(u, axis=-1, keepdims=True)  # as quat_from_axis_angle normalises the axes
+    p_inv = _cols(quat_conjugate(p_rot))
+    g = _cols(g_a)
+    axis = _cols(u)
+    u_len = np.linalg.norm(u, axis=-1)  # as quat_from_axis_angle normalises the axes
 
-    def rotations(angles: Array, rows: NDArray[np.int64]) -> Array:
-        """The upper joint's local rotations (k, 4) after swivels ``angles`` (k,) of ``rows`` (k,)."""
-        half = 0.5 * angles[:, None]
-        spin = np.concatenate((np.cos(half), np.sin(half) * u[rows] / u_len[rows]), axis=-1)
-        return quat_multiply(p_inv[rows], quat_multiply(spin, g_a[rows]))
+    def rotations(angles: Array, rows: NDArray[np.int64]) -> Quat:
+        """The upper joint's local rotations after swivels ``angles`` (k,) of ``rows`` (k,), as
+        :func:`~motionsphere.rotations.quat_from_axis_angle` and two products give them."""
+        half = 0.5 * angles
+        sh, ul = np.sin(half), u_len[rows]
+        spin = (np.cos(half), *(sh * c[rows] / ul for c in axis))
+        return _qmul(tuple(c[rows] for c in p_inv), _qmul(spin, tuple(c[rows] for c in g)))
 
     def violation(angles: Array, rows: NDArray[np.int64]) -> Array:
-        return np.asarray(lim.violation(rotations(angles, rows)), dtype=np.float64)
+        return np.asarray(lim.violation(_stacked(rotations(angles, rows), len(rows))), dtype=np.float64)
 
     def valid(angles: Array, rows: NDArray[np.int64]) -> NDArray[np.bool_]:
-        return lim._allows(rotations(angles, rows), _VIOLATION_TOL)
+        return lim._allows_parts(*rotations(angles, rows), _VIOLATION_TOL)
 
     inside = np.zeros(m)
     outside = np.zeros(m)

@@ -470,7 +470,24 @@ def _quick_constants(P: _ConeParams) -> tuple[float, ...] | None:
 
 def _cone_allows(w, x, y, z, P: _ConeParams, tol: float) -> NDArray[np.bool_]:
     """Whether the cone's violation of each rotation is at most ``tol`` (<= :data:`ALLOWS_TOL_MAX`):
-    the answer of ``_kernel_cone(...)[1] <= tol`` on every row.
+    the answer of ``_kernel_cone(...)[1] <= tol`` on every row (of unit quaternions, as the
+    kernel gets them). :func:`_cone_quick` answers most rows; the others go to
+    :func:`_cone_allows_exact`.
+    """
+    quick = _cone_quick(w, x, y, z, P)
+    if quick is None:
+        return _cone_allows_exact(w, x, y, z, P, tol)
+    ok, certain = quick
+    if not certain.all():
+        rows = np.flatnonzero(~certain)
+        comps = (np.reshape(c, -1)[rows] for c in (w, x, y, z))
+        ok.reshape(-1)[rows] = _cone_allows_exact(*comps, P, tol)
+    return ok
+
+
+def _cone_quick(w, x, y, z, P: _ConeParams) -> tuple[NDArray[np.bool_], NDArray[np.bool_]] | None:
+    """``(ok, certain)``: the answer of :func:`_cone_allows_exact` where ``certain``, from a quick
+    chart; None where it does not apply to the cone (see :func:`_quick_constants`).
 
     A quick chart (one arctangent; the twist and the inner circle by sign tests on the half-angle
     forms ``Y cos β - X sin β``; no scale: the rows need not be unit) answers the rows that clear
@@ -479,7 +496,7 @@ def _cone_allows(w, x, y, z, P: _ConeParams, tol: float) -> NDArray[np.bool_]:
     """
     K = _quick_constants(P)
     if K is None:
-        return _cone_allows_exact(w, x, y, z, P, tol)
+        return None
     free_twist, c_in, s_in, c_reg, s_reg, c_tlo, s_tlo, c_thi, s_thi, c_olo, s_olo, c_ohi, s_ohi = K
     shape = np.shape(w)
     (a1x, a1y, a1z), (a2x, a2y, a2z), (bx, by, bz) = P.a1, P.a2, P.b
@@ -516,12 +533,7 @@ def _cone_allows(w, x, y, z, P: _ConeParams, tol: float) -> NDArray[np.bool_]:
     ok = twist_in & swing_in
     certain = ok | (regular & (q > _clear_out(P) + _QUICK_MARGIN)) | (regular & swing_in & twist_out)
     certain &= n > 1e-6  # the twist is defined (the kernel takes it as 0 within 1e-9 of a swing of π)
-    if certain.all():
-        return ok
-    rows = np.flatnonzero(~certain)
-    comps = (np.reshape(c, -1)[rows] for c in (w, x, y, z))
-    ok.reshape(-1)[rows] = _cone_allows_exact(*comps, P, tol)
-    return ok
+    return ok, certain
 
 
 def _cone_allows_exact(w, x, y, z, P: _ConeParams, tol: float) -> NDArray[np.bool_]:

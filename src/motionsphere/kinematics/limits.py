@@ -88,6 +88,7 @@ from .limit_kernels import (
     _circle_params,
     _cone_allows,
     _cone_direction_distance,
+    _cone_quick,
     _ConeParams,
     _euler_direction_inside,
     _euler_run,
@@ -430,6 +431,20 @@ class JointLimit:
             return self.violation(q) <= tol
         arr = _as_quaternions(q)
         return _cone_allows(arr[..., 0], arr[..., 1], arr[..., 2], arr[..., 3], self._params, tol)
+
+    def _allows_parts(self, w: Array, x: Array, y: Array, z: Array, tol: float) -> NDArray[np.bool_]:
+        """:meth:`_allows` of the rotations ``(w, x, y, z)`` given as components (n,) each, unit to
+        round-off: the rows the quick chart leaves open are stacked and taken as :meth:`_allows`
+        takes them."""
+        cone = self.kind == "cone" and tol <= ALLOWS_TOL_MAX
+        quick = _cone_quick(w, x, y, z, self._params) if cone else None
+        if quick is None:
+            return self._allows(np.stack((w, x, y, z), axis=-1), tol)
+        ok, certain = quick
+        if not certain.all():
+            rows = np.flatnonzero(~certain)
+            ok[rows] = self._allows(np.stack((w[rows], x[rows], y[rows], z[rows]), axis=-1), tol)
+        return ok
 
     def contains_direction(self, d: ArrayLike, tol: float = 0.0) -> NDArray[np.bool_]:
         """Whether bone directions lie in the allowed (swing) area, the Motion-Sphere's KCA.
