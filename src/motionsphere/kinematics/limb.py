@@ -575,7 +575,7 @@ def _swivel(p_rot: Array, g_a: Array, u: Array, lim: Any) -> tuple[Array, NDArra
         return np.asarray(lim.violation(_stacked(rotations(angles, rows), len(rows))), dtype=np.float64)
 
     def valid(angles: Array, rows: NDArray[np.int64]) -> NDArray[np.bool_]:
-        return lim._allows_parts(*rotations(angles, rows), _VIOLATION_TOL)
+        return lim._allows(rotations(angles, rows), _VIOLATION_TOL)
 
     inside = np.zeros(m)
     outside = np.zeros(m)

@@ -421,8 +421,6 @@ def _kernel_cone(w, x, y, z, P: _ConeParams, want_violation):
     return tuple(outs), viol
 
 
-
-
 #: Largest tolerance [rad] :func:`_cone_allows` answers without the kernel where it is certain.
 ALLOWS_TOL_MAX = 1e-12
 #: Its margins: a swing at least this far [rad] outside the allowed area (in the chart); a twist
@@ -466,6 +464,30 @@ def _quick_constants(P: _ConeParams) -> tuple[float, ...] | None:
     for b in bounds:
         out += [math.cos(b), math.sin(b)]
     return tuple(out)
+
+
+def _limit_allows(limit: JointLimit, q: Any, tol: float) -> NDArray[np.bool_]:
+    """``limit.violation(q) <= tol``, the same answer on every rotation.
+
+    ``q`` is unit quaternions (..., 4), or their components ``(w, x, y, z)``, (n,) each and unit
+    to round-off (the rows the quick chart leaves open are then stacked and taken as an array
+    is). For a cone and ``tol <= ALLOWS_TOL_MAX`` most rows are answered by :func:`_cone_quick`
+    and the rest without the projection where the kernel's chart decides it.
+    """
+    cone = limit.kind == "cone" and tol <= ALLOWS_TOL_MAX
+    if not isinstance(q, tuple):
+        if not cone:
+            return limit.violation(q) <= tol
+        arr = _as_quaternions(q)
+        return _cone_allows(arr[..., 0], arr[..., 1], arr[..., 2], arr[..., 3], limit._params, tol)
+    quick = _cone_quick(*q, limit._params) if cone else None
+    if quick is None:
+        return _limit_allows(limit, np.stack(q, axis=-1), tol)
+    ok, certain = quick
+    if not certain.all():
+        rows = np.flatnonzero(~certain)
+        ok[rows] = _limit_allows(limit, np.stack([c[rows] for c in q], axis=-1), tol)
+    return ok
 
 
 def _cone_allows(w, x, y, z, P: _ConeParams, tol: float) -> NDArray[np.bool_]:
@@ -579,8 +601,6 @@ def _cone_allows_exact(w, x, y, z, P: _ConeParams, tol: float) -> NDArray[np.boo
     return ok.reshape(shape)
 
 
-
-
 def _fmt_deg(r: ArrayLike) -> str:
     vals = np.degrees(np.asarray(r, dtype=float)).ravel()
     return "[" + ", ".join(f"{v:g}" for v in np.round(vals, 4)) + "]°"
@@ -588,8 +608,6 @@ def _fmt_deg(r: ArrayLike) -> str:
 
 def _fmt_vec(v: ArrayLike) -> str:
     return "(" + ", ".join(f"{float(c):g}" for c in np.round(np.asarray(v, dtype=float), 6)) + ")"
-
-
 
 
 # --- Euler limits (scipy) ---------------------------------------------------------------------------
@@ -716,8 +734,6 @@ def _euler_direction_inside(d: Array, limit: JointLimit, tol: float) -> NDArray[
     return out.reshape(shape)
 
 
-
-
 class LimitViolation(NamedTuple):
     """Where one joint leaves its limits: unpacks as ``(joint, frames, max_angle)``."""
 
@@ -753,8 +769,6 @@ def _stack_params(limits: list[JointLimit]) -> Any:
         return np.array(values, dtype=np.float64)
 
     return type(ps[0])(*(col([p[i] for p in ps]) for i in range(len(ps[0]))))
-
-
 
 
 def _bone_direction(skeleton: Skeleton, j: int) -> NDArray[np.float64] | None:

@@ -76,7 +76,6 @@ if TYPE_CHECKING:
 from .limit_kernels import (
     _INNER_MARGIN,
     _PERP_TOL,
-    ALLOWS_TOL_MAX,
     INSIDE_TOL,
     KINDS,
     POLE_MARGIN,
@@ -86,9 +85,7 @@ from .limit_kernels import (
     _as_quaternions,
     _bone_direction,
     _circle_params,
-    _cone_allows,
     _cone_direction_distance,
-    _cone_quick,
     _ConeParams,
     _euler_direction_inside,
     _euler_run,
@@ -103,6 +100,7 @@ from .limit_kernels import (
     _kernel_free,
     _kernel_hinge,
     _kernel_locked,
+    _limit_allows,
     _stack,
     _stack_params,
     _vector,
@@ -423,28 +421,10 @@ class JointLimit:
         """Geodesic angle [rad] between each rotation (..., 4) and its projection: shape (...), 0 inside."""
         return self._run(q, True, want_projection=False)[1]  # the projection is not stacked
 
-    def _allows(self, q: ArrayLike, tol: float) -> NDArray[np.bool_]:
-        """``violation(q) <= tol``, the same answer on every rotation (..., 4); for a cone and
-        ``tol <= 1e-12`` without the closest-point search where the chart alone decides it
-        (:func:`~.limit_kernels._cone_allows`)."""
-        if self.kind != "cone" or not tol <= ALLOWS_TOL_MAX:
-            return self.violation(q) <= tol
-        arr = _as_quaternions(q)
-        return _cone_allows(arr[..., 0], arr[..., 1], arr[..., 2], arr[..., 3], self._params, tol)
-
-    def _allows_parts(self, w: Array, x: Array, y: Array, z: Array, tol: float) -> NDArray[np.bool_]:
-        """:meth:`_allows` of the rotations ``(w, x, y, z)`` given as components (n,) each, unit to
-        round-off: the rows the quick chart leaves open are stacked and taken as :meth:`_allows`
-        takes them."""
-        cone = self.kind == "cone" and tol <= ALLOWS_TOL_MAX
-        quick = _cone_quick(w, x, y, z, self._params) if cone else None
-        if quick is None:
-            return self._allows(np.stack((w, x, y, z), axis=-1), tol)
-        ok, certain = quick
-        if not certain.all():
-            rows = np.flatnonzero(~certain)
-            ok[rows] = self._allows(np.stack((w[rows], x[rows], y[rows], z[rows]), axis=-1), tol)
-        return ok
+    def _allows(self, q: Any, tol: float) -> NDArray[np.bool_]:
+        """``violation(q) <= tol``, the same answer on every rotation, faster for a cone (see
+        :func:`~.limit_kernels._limit_allows`); ``q`` (..., 4) or components ``(w, x, y, z)``."""
+        return _limit_allows(self, q, tol)
 
     def contains_direction(self, d: ArrayLike, tol: float = 0.0) -> NDArray[np.bool_]:
         """Whether bone directions lie in the allowed (swing) area, the Motion-Sphere's KCA.
@@ -521,8 +501,6 @@ class JointLimit:
 
 
 _KERNELS = {"free": _kernel_free, "locked": _kernel_locked, "hinge": _kernel_hinge, "cone": _kernel_cone}
-
-
 
 
 # --- a whole skeleton --------------------------------------------------------------------------------
