@@ -64,6 +64,20 @@ def test_reach_is_bit_for_bit_what_it_was(motion, case):
     assert 0 < reached.mean() < 1  # the cases do include unreachable targets and limited shoulders
 
 
+@pytest.mark.parametrize("case", ["r_hand_auto", "r_hand_pole", "l_foot_auto", "l_foot_pole"])
+def test_reach_all_around_is_bit_for_bit_what_it_was(case):
+    """Targets all around the shoulder or hip (behind, across, above; ``reach_golden_wide.npz``,
+    made before the swivel search asked ``JointLimit._allows``): of their 1,567 limited rows the
+    swivel search finds no valid sample on 1,044 (the ternary search and the projection run)."""
+    golden = np.load(GOLDEN.with_name("reach_golden_wide.npz"))
+    effector = case.rsplit("_", 1)[0]
+    pole = golden[f"{case}/pole"] if f"{case}/pole" in golden.files else None
+    edited, reached = ms.reach(ms.humanoid().rest_motion(500), effector, golden[f"{case}/targets"], pole=pole)
+    joints = [edited.skeleton.index(j) for j in EFFECTORS[effector]]
+    np.testing.assert_array_equal(_bits(edited.local_rotations[:, joints]), _bits(golden[f"{case}/rot"]))
+    np.testing.assert_array_equal(reached, golden[f"{case}/reached"])
+
+
 def test_the_edited_motion_is_the_one_a_full_rebuild_gives(motion):
     hand = motion.skeleton.index("r_hand")
     edited, _ = ms.reach(motion, "r_hand", motion.global_positions[:, hand] + [0.05, 0.0, 0.1])
@@ -91,3 +105,35 @@ def test_the_violation_alone_is_the_violation_of_the_full_run(motion):
     q = motion.local_rotations[:, motion.skeleton.index("r_upper_arm")]
     lim = limits["r_upper_arm"]
     np.testing.assert_array_equal(_bits(lim.violation(q)), _bits(lim._run(q, True)[1]))
+
+
+# --- the limb solver's arithmetic on components is motionsphere.rotations', bit for bit -------------
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from motionsphere.kinematics import limb  # noqa: E402
+from motionsphere.kinematics.two_bone import _dot  # noqa: E402
+from motionsphere.rotations import cross, quat_apply, quat_conjugate, quat_multiply  # noqa: E402
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 40), scale=st.sampled_from([1e-8, 1.0, 1e6]))
+def test_component_arithmetic_is_the_rotations_modules(seed, n, scale):
+    rng = np.random.default_rng(seed)
+    a, b = rng.normal(size=(2, n, 4)) * scale
+    v = rng.normal(size=(n, 3)) * scale
+    c = rng.normal(size=3)  # a (3,) vector: components become Python floats
+    A, B, V, C = limb._cols(a), limb._cols(b), limb._cols(v), limb._cols(c)
+    assert all(isinstance(x, float) for x in C)
+
+    def same(got, want):
+        assert _bits(limb._stacked(got, n)).tobytes() == _bits(want).tobytes()
+
+    same(limb._qmul(A, B), quat_multiply(a, b))
+    same(limb._qapply(A, V), quat_apply(a, v))
+    same(limb._qapply(A, C), quat_apply(a, c))
+    same(limb._qconj(A), quat_conjugate(a))
+    same(limb._vcross(V, C), cross(v, np.broadcast_to(c, v.shape)))
+    assert _bits(limb._vdot(V, V)).tobytes() == _bits(_dot(v, v)).tobytes()
+    assert _bits(limb._qdot(A, B)).tobytes() == _bits(_dot(a, b)).tobytes()

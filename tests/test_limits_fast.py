@@ -86,3 +86,66 @@ def test_contains_direction_shortcut_matches_the_search() -> None:
                 K._inside_ellipse = keep
             assert np.array_equal(got, want), name
         assert lim.contains_direction(-b[None]).tolist() == [bool(np.pi - lim._params.rmax <= 1e-9)]
+
+
+# --- JointLimit._allows: violation <= tol, the same answer without the projection -----------------
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+from test_limits import any_limit, cones, quaternions  # noqa: E402
+
+_TOL = K.ALLOWS_TOL_MAX
+
+
+def _near_boundary(lim, q: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Rotations a little off the projections of ``q``, by 1e-14 .. 1e-3 [rad]: both sides of
+    the boundary, within and beyond the quick chart's margins."""
+    p = lim.project(q)
+    scale = 10.0 ** rng.uniform(-14, -3, (len(q), 1))
+    out = p + rng.normal(size=q.shape) * scale
+    return out / np.linalg.norm(out, axis=1, keepdims=True)
+
+
+def _assert_allows_is_the_violation_test(lim, q: np.ndarray) -> None:
+    want = lim.violation(q) <= _TOL
+    assert np.array_equal(lim._allows(q, _TOL), want)
+    parts = tuple(np.ascontiguousarray(q[:, i]) for i in range(4))
+    assert np.array_equal(lim._allows(parts, _TOL), want)
+
+
+@settings(max_examples=150, deadline=None)
+@given(lim=cones(), q=quaternions(), seed=st.integers(0, 2**32 - 1))
+def test_allows_is_the_violation_test_on_any_cone(lim, q, seed) -> None:
+    rng = np.random.default_rng(seed)
+    spread = np.concatenate((q[None], _rotations(1.0, 60, seed % 1000), _rotations(0.2, 60, seed % 997)))
+    for rows in (spread, _near_boundary(lim, spread, rng)):
+        _assert_allows_is_the_violation_test(lim, rows)
+
+
+@settings(max_examples=100, deadline=None)
+@given(lim=any_limit, q=quaternions())
+def test_allows_is_the_violation_test_on_every_kind(lim, q) -> None:
+    _assert_allows_is_the_violation_test(lim, np.concatenate((q[None], _rotations(0.5, 20))))
+
+
+@pytest.mark.parametrize("anatomy", [False, True])
+def test_allows_is_the_violation_test_on_the_humanoid_cones(anatomy: bool) -> None:
+    rng = np.random.default_rng(7)
+    lims = L.JointLimits.from_humanoid(humanoid("male", 1.75), anatomy=anatomy)
+    for name in lims.names:
+        lim = lims[name]
+        for scale in (0.05, 0.3, 1.0, 5.0):
+            q = _rotations(scale, 3000, seed=int(scale * 100))
+            for rows in (q, _near_boundary(lim, q, rng), lim.project(q)):
+                _assert_allows_is_the_violation_test(lim, rows)
+
+
+def test_the_quick_chart_decides_the_usual_rows() -> None:
+    """The point of it: on rotations away from the boundary the projection never runs."""
+    lim = L.JointLimits.from_humanoid(humanoid("male", 1.75))["r_upper_arm"]
+    q = _rotations(1.0, 5000, seed=3)
+    q = q[np.abs(lim.violation(q) - 0.05) > 0.04]  # inside (0) or at least 0.01 rad out
+    w, x, y, z = (np.ascontiguousarray(c) for c in q.T)
+    ok, certain = K._cone_quick(w, x, y, z, lim._params)
+    assert certain.mean() > 0.99
+    assert np.array_equal(ok[certain], (lim.violation(q) <= _TOL)[certain])
