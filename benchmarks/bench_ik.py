@@ -1,7 +1,8 @@
 """Two-bone IK: the vectorised closed form against ikpy, on the same targets, in one run.
 
 Run: ``.venv/bin/python benchmarks/bench_ik.py`` (about a minute; ``pip install ikpy`` for the
-comparison, which is skipped when ikpy is missing).
+comparison, which is skipped when ikpy is missing); ``--stages --n 20000`` prints the CPU time of
+each step of one reach instead (the profile of issue #18).
 
 Reports, per solve:
 
@@ -165,13 +166,80 @@ def bench_ikpy(targets: np.ndarray, shoulder: np.ndarray, solves: int) -> float 
     return t
 
 
+#: The named steps of one reach (module, function): the partial FK of the chain, the reach axes and
+#: bend directions, the hinge turn, the upper segment's alignment, the limits (the check of every
+#: frame, then the swivel search of the rows outside) and the new Motion.
+STAGES = (
+    ("limb", "_current"),
+    ("limb", "_reach_direction"),
+    ("limb", "_hinge_turn"),
+    ("limb", "_align"),
+    ("limb", "_upper_inside"),
+    ("limb", "_swivel"),
+    ("ik", "_with_rotations"),
+)
+
+
+def bench_stages(n: int, rng: np.random.Generator, repeats: int) -> None:
+    """CPU time [s] of each named step of ``reach`` (default limits), best of ``repeats`` reaches;
+    CPU time, not wall time, so that other processes on a shared machine count less."""
+    from motionsphere.kinematics import ik, limb
+
+    modules = {"limb": limb, "ik": ik}
+    h = ms.humanoid()
+    motion = h.rest_motion(n)
+    targets, _ = arm_targets(h, n, rng)
+    spent: dict[str, float] = {}
+    swivel_rows = [0]
+    originals = {}
+    for mod, name in STAGES:
+        fn = getattr(modules[mod], name, None)
+        if fn is None:
+            continue
+        originals[(mod, name)] = fn
+
+        def timed(*args, _fn=fn, _name=name, **kw):
+            t0 = time.process_time()
+            out = _fn(*args, **kw)
+            spent[_name] = spent.get(_name, 0.0) + time.process_time() - t0
+            if _name == "_swivel":
+                swivel_rows[0] = len(args[2])
+            return out
+
+        setattr(modules[mod], name, timed)
+    best: dict[str, float] = {}
+    total = np.inf
+    try:
+        for _ in range(repeats):
+            spent.clear()
+            t0 = time.process_time()
+            reach(motion, "r_hand", targets, model=h)
+            total = min(total, time.process_time() - t0)
+            for k, v in spent.items():
+                best[k] = min(best.get(k, np.inf), v)
+    finally:
+        for (mod, name), fn in originals.items():
+            setattr(modules[mod], name, fn)
+    print(f"stages   reach r_hand, {n} frames, default limits, CPU time best of {repeats} "
+          f"(total {total / n * 1e9:.0f} ns/frame):")  # fmt: skip
+    for _, name in STAGES:
+        if name in best:
+            note = f"  ({swivel_rows[0]} rows outside the shoulder's limits)" if name == "_swivel" else ""
+            inner = " (with _swivel)" if name == "_upper_inside" else ""
+            print(f"         {name:16s}{inner:19s} {best[name] / n * 1e9:6.0f} ns/frame{note}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=10_000, help="targets per vectorised call")
     parser.add_argument("--ikpy-solves", type=int, default=300, help="ikpy solves to time")
     parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--stages", action="store_true", help="only the CPU time of each step of reach")
     args = parser.parse_args()
     rng = np.random.default_rng(0)
+    if args.stages:
+        bench_stages(args.n, rng, args.repeats)
+        return
     t_kernel = bench_kernel(args.n, rng, args.repeats)
     t_reach, targets, shoulder = bench_reach(args.n, rng, args.repeats)
     t_ikpy = bench_ikpy(targets, shoulder, args.ikpy_solves)
