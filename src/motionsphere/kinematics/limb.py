@@ -418,7 +418,7 @@ def _upper_inside(lim_a: Any, p_rot: Quat, g_a: Quat, q_a: Quat, u: Vec) -> tupl
     """The upper segment turned about the reach axes where its rotation leaves its limits: the
     valid swivel nearest the hint, else the nearest allowed rotation. Returns ``(g_a, q_a)``."""
     n = len(u[0])
-    moved = ~lim_a._allows(_stacked(q_a, n), _VIOLATION_TOL)
+    moved = ~lim_a._allows(q_a, _VIOLATION_TOL)
     if not moved.any():
         return g_a, q_a
     rows = np.flatnonzero(moved)
