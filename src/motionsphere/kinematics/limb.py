@@ -563,7 +563,7 @@ def _swivel(p_rot: Array, g_a: Array, u: Array, lim: Any) -> tuple[Array, NDArra
     axis = _cols(u)
     u_len = np.linalg.norm(u, axis=-1)  # as quat_from_axis_angle normalises the axes
 
-    def rotations(angles: Array, rows: NDArray[np.int64]) -> Quat:
+    def rotations(angles: Array, rows: NDArray[np.int64] | slice) -> Quat:
         """The upper joint's local rotations after swivels ``angles`` (k,) of ``rows`` (k,), as
         :func:`~motionsphere.rotations.quat_from_axis_angle` and two products give them."""
         half = 0.5 * angles
@@ -574,7 +574,7 @@ def _swivel(p_rot: Array, g_a: Array, u: Array, lim: Any) -> tuple[Array, NDArra
     def violation(angles: Array, rows: NDArray[np.int64]) -> Array:
         return np.asarray(lim.violation(_stacked(rotations(angles, rows), len(rows))), dtype=np.float64)
 
-    def valid(angles: Array, rows: NDArray[np.int64]) -> NDArray[np.bool_]:
+    def valid(angles: Array, rows: NDArray[np.int64] | slice) -> NDArray[np.bool_]:
         return lim._allows(rotations(angles, rows), _VIOLATION_TOL)
 
     inside = np.zeros(m)
@@ -634,7 +634,7 @@ def _swivel(p_rot: Array, g_a: Array, u: Array, lim: Any) -> tuple[Array, NDArra
         found[rows] = True
     out = best_psi
     if found.any():
-        rows = np.flatnonzero(found)
+        rows = slice(None) if found.all() else np.flatnonzero(found)  # a slice: views, no gathers
         lo, hi = inside[rows], outside[rows]
         for _ in range(_SWIVEL_REFINE):
             mid = 0.5 * (lo + hi)
