@@ -4,6 +4,8 @@ full closest-point search on every row."""
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -149,3 +151,13 @@ def test_the_quick_chart_decides_the_usual_rows() -> None:
     ok, certain = K._cone_quick(w, x, y, z, lim._params)
     assert certain.mean() > 0.99
     assert np.array_equal(ok[certain], (lim.violation(q) <= _TOL)[certain])
+
+
+def test_allows_warns_of_nothing_on_the_singular_swings() -> None:
+    """The identity (no swing axis) and swings of π (no twist) in the quick chart."""
+    lims = L.JointLimits.from_humanoid(humanoid("male", 1.75))
+    q = np.array([[1.0, 0, 0, 0], [-1.0, 0, 0, 0], [0, 1.0, 0, 0], [0, 0, 1.0, 0], [0, 0, 0, 1.0]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for name in lims.names:
+            _assert_allows_is_the_violation_test(lims[name], q)

@@ -542,15 +542,15 @@ def _cone_quick(w, x, y, z, P: _ConeParams) -> tuple[NDArray[np.bool_], NDArray[
         twist_out = (t * c_olo - wa * s_olo < 0.0) | (t * c_ohi - wa * s_ohi > 0.0)
     # the quadrant value of the chart point θ = α·(w v1 - ε p v2, w v2 + ε p v1)/(sv n)
     alpha = 2.0 * np.arctan2(sv, n)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        k = alpha / (sv * n)
     eps_p = P.eps * p
-    th1 = k * (wa * v1 - eps_p * v2)
-    th2 = k * (wa * v2 + eps_p * v1)
     a1p, a1n, a2p, a2n = P.half
-    r1 = th1 / np.where(th1 >= 0.0, a1p, a1n)
-    r2 = th2 / np.where(th2 >= 0.0, a2p, a2n)
-    q = r1 * r1 + r2 * r2  # NaN where sv = 0: then in_circle holds
+    with np.errstate(divide="ignore", invalid="ignore"):  # NaN where sv = 0 (in_circle holds)
+        k = alpha / (sv * n)
+        th1 = k * (wa * v1 - eps_p * v2)
+        th2 = k * (wa * v2 + eps_p * v1)
+        r1 = th1 / np.where(th1 >= 0.0, a1p, a1n)
+        r2 = th2 / np.where(th2 >= 0.0, a2p, a2n)
+        q = r1 * r1 + r2 * r2
     swing_in = in_circle | (q < 1.0 - _QUICK_MARGIN)
     ok = twist_in & swing_in
     certain = ok | (regular & (q > _clear_out(P) + _QUICK_MARGIN)) | (regular & swing_in & twist_out)
