@@ -167,7 +167,6 @@ class _LimbSolution:
     upper: Array  # (n, 4) local rotations
     mid: Array
     end: Array
-    tip: Array  # (n, 3) [m] world position of the end joint after the solve
     reached: NDArray[np.bool_]
 
 
@@ -505,8 +504,8 @@ def _solve_limb(
     tip = _add(cur.a, _qapply(g_a, tip_local))
     miss = _sub(tip, target)
     reached = np.sqrt(_vdot(miss, miss)) < tol
-    return _LimbSolution(_same_side(q_a, q_a0, n), _same_side(q_b, q_b0, n), _same_side(q_c, q_c0, n),
-                         _stacked(tip, n), reached)  # fmt: skip
+    upper, mid, end = (_same_side(q, q0, n) for q, q0 in ((q_a, q_a0), (q_b, q_b0), (q_c, q_c0)))
+    return _LimbSolution(upper, mid, end, reached)
 
 
 def _align(e1: Vec, w1: Vec, u: Vec, v: Vec) -> Quat:
