@@ -11,44 +11,51 @@ import json
 import sys
 from collections.abc import Collection
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Any
 
-import typer
+import click
 
-from .commands._common import between, hint_for, in_flags, naming, parse_options, refuse_existing
+from .commands._common import (
+    PATH,
+    CommandGroup,
+    between,
+    hint_for,
+    in_flags,
+    naming,
+    parse_options,
+    refuse_existing,
+)
 from .errors import MotionError
 
-app = typer.Typer(
-    add_completion=False,
-    no_args_is_help=True,
-    help="Author, edit and validate human motion data (BVH, OpenIA text, ...).",
-    pretty_exceptions_enable=False,
-    rich_markup_mode=None,  # plain help: rich markup would take "[deg]" for a style and drop it
-)
 
-MappingOption = Annotated[
-    str | None,
-    typer.Option(help="Segment map for --humanoid: a built-in name (cmu, mixamo...), topology, or YAML."),
-]
-CalibrationOption = Annotated[
-    str,
-    typer.Option(
-        "--calibration",
-        help="Hinge calibration when mapping onto the humanoid: auto (sensed files: their folder's "
-        "session; others: their own fit), session, recording, none, a calibration file "
-        "(motionsphere calibrate) or a folder.",
-    ),
-]
-OptionList = Annotated[
-    list[str] | None,
-    typer.Option(
-        "--option",
-        "-O",
-        metavar="KEY=VALUE",
-        help="Reader option (repeatable), e.g. -O units=cm -O fps=100.",
-    ),
-]
-Overwrite = Annotated[bool, typer.Option("--overwrite", help="Replace OUT if it exists.")]
+@click.group(
+    "motionsphere",
+    cls=CommandGroup,
+    help="Author, edit and validate human motion data (BVH, OpenIA text, ...).",
+    context_settings={"show_default": True},
+)
+def app() -> None:
+    """The ``motionsphere`` command: its subcommands are added below and by ``commands/``."""
+
+
+mapping_option = click.option(
+    "--mapping", help="Segment map for --humanoid: a built-in name (cmu, mixamo...), topology, or YAML."
+)
+calibration_option = click.option(
+    "--calibration",
+    default="auto",
+    help="Hinge calibration when mapping onto the humanoid: auto (sensed files: their folder's "
+    "session; others: their own fit), session, recording, none, a calibration file "
+    "(motionsphere calibrate) or a folder.",
+)
+reader_options = click.option(
+    "--option",
+    "-O",
+    multiple=True,
+    metavar="KEY=VALUE",
+    help="Reader option (repeatable), e.g. -O units=cm -O fps=100.",
+)
+overwrite_option = click.option("--overwrite", is_flag=True, help="Replace OUT if it exists.")
 
 
 def _units_line(md: Any) -> list[str]:
@@ -82,14 +89,13 @@ def _tree(summary: dict[str, Any]) -> list[str]:
     return lines
 
 
-@app.command()
-def info(
-    file: Annotated[Path, typer.Argument(metavar="FILE", help="A motion file.")],
-    as_json: Annotated[bool, typer.Option("--json", help="Print JSON instead of text.")] = False,
-    format: Annotated[str | None, typer.Option(help="Format name, if the ending is ambiguous.")] = None,
-    option: OptionList = None,
-    calibration: CalibrationOption = "auto",
-) -> None:
+@app.command("info")
+@click.argument("file", type=PATH, help="A motion file.")
+@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
+@click.option("--format", help="Format name, if the ending is ambiguous.")
+@reader_options
+@calibration_option
+def info(file: Path, as_json: bool, format: str | None, option: tuple[str, ...], calibration: str) -> None:
     """Describe a motion file: format, joints, frames, rate, duration, bounds, warnings; for a file
     of several clips (glTF, FBX), which one was read and the others; and the hinge calibration
     mapping it onto the humanoid applies."""
@@ -113,7 +119,7 @@ def info(
         s["clip"], s["clips"] = motion.metadata.get("clip"), clips
     s["hinge_calibration"], cal_lines = _calibration_of(motion, calibration)
     if as_json:
-        typer.echo(json.dumps(s, indent=2))
+        click.echo(json.dumps(s, indent=2))
         return
     lo, hi = s["bounding_box_m"]["min"], s["bounding_box_m"]["max"]
     out = [
@@ -132,7 +138,7 @@ def info(
     out.append("warnings  " + ("none" if not s["warnings"] else ""))
     out += [f"  - {w}" for w in s["warnings"]]
     out += cal_lines
-    typer.echo("\n".join(out))
+    click.echo("\n".join(out))
 
 
 def _calibration_of(motion: Any, calibration: str) -> tuple[Any, list[str]]:
@@ -149,22 +155,24 @@ def _calibration_of(motion: Any, calibration: str) -> tuple[Any, list[str]]:
     return meta, describe_metadata(meta)
 
 
-@app.command()
+@app.command("convert")
+@click.argument("source", type=PATH, metavar="IN", help="File to read.")
+@click.argument("target", type=PATH, metavar="OUT", help="File to write; its ending picks the format.")
+@click.option("--humanoid", is_flag=True, help="Map onto the 14-segment humanoid first.")
+@mapping_option
+@click.option(
+    "--calibration", help="Map onto the humanoid with this hinge calibration (see validate --help)."
+)
+@overwrite_option
+@reader_options
 def convert(
-    source: Annotated[Path, typer.Argument(metavar="IN", help="File to read.")],
-    target: Annotated[
-        Path, typer.Argument(metavar="OUT", help="File to write; its ending picks the format.")
-    ],
-    humanoid: Annotated[
-        bool, typer.Option("--humanoid", help="Map onto the 14-segment humanoid first.")
-    ] = False,
-    mapping: MappingOption = None,
-    calibration: Annotated[
-        str | None,
-        typer.Option(help="Map onto the humanoid with this hinge calibration (see validate --help)."),
-    ] = None,
-    overwrite: Overwrite = False,
-    option: OptionList = None,
+    source: Path,
+    target: Path,
+    humanoid: bool,
+    mapping: str | None,
+    calibration: str | None,
+    overwrite: bool,
+    option: tuple[str, ...],
 ) -> None:
     """Convert a motion file to another format (optionally mapped onto the humanoid)."""
     from . import load, save, to_humanoid
@@ -191,39 +199,49 @@ def convert(
     if humanoid or mapping or calibration is not None:
         motion = to_humanoid(motion, mapping, calibration="auto" if calibration is None else calibration)
     path = save(motion, target, overwrite=overwrite)
-    typer.echo(f"wrote {path} ({motion.num_frames} frames, {motion.num_joints} joints, {motion.fps:g} Hz)")
+    click.echo(f"wrote {path} ({motion.num_frames} frames, {motion.num_joints} joints, {motion.fps:g} Hz)")
 
 
 def _humanoid_motion(
-    file: Path, option: list[str] | None, mapping: str | None = None, calibration: str = "auto"
+    file: Path, option: tuple[str, ...], mapping: str | None = None, calibration: str = "auto"
 ):
     from . import load, to_humanoid
 
     return to_humanoid(load(file, **parse_options(option)), mapping, calibration=calibration)
 
 
-@app.command()
+MAPPED_FILE = "A motion file (mapped onto the humanoid first)."
+
+
+@app.command("validate")
+@click.argument("file", type=PATH, help=MAPPED_FILE)
+@click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
+@click.option(
+    "--tolerance",
+    type=float,
+    callback=between(0, 180, "deg", open_high=True),
+    help="Allowed excursion outside a joint's area [deg]; default 5 (IMU) or 2 (mocap).",
+)
+@click.option(
+    "--min-run",
+    type=click.IntRange(min=1),
+    help="Ignore violations shorter than this many frames (default 3).",
+)
+@click.option(
+    "--mode", default="anatomy", help="Areas: anatomy (the body's range), limits (the editing model), legacy."
+)
+@mapping_option
+@calibration_option
+@reader_options
 def validate(
-    file: Annotated[
-        Path, typer.Argument(metavar="FILE", help="A motion file (mapped onto the humanoid first).")
-    ],
-    as_json: Annotated[bool, typer.Option("--json", help="Print the report as JSON.")] = False,
-    tolerance: Annotated[
-        float | None,
-        typer.Option(
-            callback=between(0, 180, "deg", open_high=True),
-            help="Allowed excursion outside a joint's area [deg]; default 5 (IMU) or 2 (mocap).",
-        ),
-    ] = None,
-    min_run: Annotated[
-        int | None, typer.Option(min=1, help="Ignore violations shorter than this many frames (default 3).")
-    ] = None,
-    mode: Annotated[
-        str, typer.Option(help="Areas: anatomy (the body's range), limits (the editing model), legacy.")
-    ] = "anatomy",
-    mapping: MappingOption = None,
-    calibration: CalibrationOption = "auto",
-    option: OptionList = None,
+    file: Path,
+    as_json: bool,
+    tolerance: float | None,
+    min_run: int | None,
+    mode: str,
+    mapping: str | None,
+    calibration: str,
+    option: tuple[str, ...],
 ) -> None:
     """Validate a motion on the Motion-Sphere and by position; exit code 1 when it violates."""
     from .sphere import validate as run
@@ -231,27 +249,38 @@ def validate(
     motion = _humanoid_motion(file, option, mapping, calibration)
     with naming(file):
         report = run(motion, tolerance_deg=tolerance, min_run=min_run, mode=mode)
-    typer.echo(json.dumps(report.to_dict(), indent=2) if as_json else str(report))
+    click.echo(json.dumps(report.to_dict(), indent=2) if as_json else str(report))
     if not report.ok:
-        raise typer.Exit(1)
+        raise click.exceptions.Exit(1)
 
 
-@app.command()
+@app.command("repair")
+@click.argument("file", type=PATH, help=MAPPED_FILE)
+@click.option("--out", "-o", type=PATH, required=True, help="File to write the repaired motion to.")
+@click.option(
+    "--tolerance",
+    type=float,
+    default=0.0,
+    callback=between(0, 180, "deg", open_high=True),
+    help="Excursion left alone [deg].",
+)
+@click.option(
+    "--falloff",
+    type=click.IntRange(min=0),
+    default=8,
+    help="Frames over which each correction fades in and out.",
+)
+@overwrite_option
+@calibration_option
+@reader_options
 def repair(
-    file: Annotated[
-        Path, typer.Argument(metavar="FILE", help="A motion file (mapped onto the humanoid first).")
-    ],
-    out: Annotated[Path, typer.Option("--out", "-o", help="File to write the repaired motion to.")],
-    tolerance: Annotated[
-        float,
-        typer.Option(callback=between(0, 180, "deg", open_high=True), help="Excursion left alone [deg]."),
-    ] = 0.0,
-    falloff: Annotated[
-        int, typer.Option(min=0, help="Frames over which each correction fades in and out.")
-    ] = 8,
-    overwrite: Overwrite = False,
-    calibration: CalibrationOption = "auto",
-    option: OptionList = None,
+    file: Path,
+    out: Path,
+    tolerance: float,
+    falloff: int,
+    overwrite: bool,
+    calibration: str,
+    option: tuple[str, ...],
 ) -> None:
     """Bring every frame back inside its joint areas with the smallest smooth change."""
     from . import save
@@ -262,38 +291,47 @@ def repair(
     with naming(file):
         fixed, report = run(motion, tolerance_deg=tolerance, falloff_frames=falloff)
     path = save(fixed, out, overwrite=overwrite)
-    typer.echo(f"{report}\nwrote {path}")
+    click.echo(f"{report}\nwrote {path}")
     if not report.ok:
-        raise typer.Exit(1)
+        raise click.exceptions.Exit(1)
 
 
-@app.command()
+@app.command("sphere")
+@click.argument("file", type=PATH, help=MAPPED_FILE)
+@click.option("--out", "-o", type=PATH, required=True, help="Picture to write: .png, .pdf, .svg or .html.")
+@click.option("--bone", help="One bone, e.g. r_upper_arm.")
+@click.option("--limb", help="right_arm, left_arm, right_leg, left_leg, trunk.")
+@click.option("--body", is_flag=True, help="The full-body sheet (the default).")
+@click.option("--compare", type=PATH, help="A second motion overlaid in grey.")
+@click.option("--legacy", is_flag=True, help="The authors' fixed forearm/shank areas.")
+@click.option(
+    "--tolerance",
+    type=float,
+    callback=between(0, 90, "deg", open_high=True),
+    help="Excursion not marked as a violation [deg]; default as validate's.",
+)
+@overwrite_option
+@mapping_option
+@calibration_option
+@reader_options
 def sphere(
-    file: Annotated[
-        Path, typer.Argument(metavar="FILE", help="A motion file (mapped onto the humanoid first).")
-    ],
-    out: Annotated[Path, typer.Option("--out", "-o", help="Picture to write: .png, .pdf, .svg or .html.")],
-    bone: Annotated[str | None, typer.Option(help="One bone, e.g. r_upper_arm.")] = None,
-    limb: Annotated[str | None, typer.Option(help="right_arm, left_arm, right_leg, left_leg, trunk.")] = None,
-    body: Annotated[bool, typer.Option("--body", help="The full-body sheet (the default).")] = False,
-    compare: Annotated[Path | None, typer.Option(help="A second motion overlaid in grey.")] = None,
-    legacy: Annotated[bool, typer.Option("--legacy", help="The authors' fixed forearm/shank areas.")] = False,
-    tolerance: Annotated[
-        float | None,
-        typer.Option(
-            callback=between(0, 90, "deg", open_high=True),
-            help="Excursion not marked as a violation [deg]; default as validate's.",
-        ),
-    ] = None,
-    overwrite: Overwrite = False,
-    mapping: MappingOption = None,
-    calibration: CalibrationOption = "auto",
-    option: OptionList = None,
+    file: Path,
+    out: Path,
+    bone: str | None,
+    limb: str | None,
+    body: bool,
+    compare: Path | None,
+    legacy: bool,
+    tolerance: float | None,
+    overwrite: bool,
+    mapping: str | None,
+    calibration: str,
+    option: tuple[str, ...],
 ) -> None:
     """Draw the Motion-Sphere of a bone, a limb or the whole body (PNG/PDF/SVG, or interactive HTML)."""
     given = [flag for flag, on in (("--bone", bone), ("--limb", limb), ("--body", body)) if on]
     if len(given) > 1:
-        raise typer.BadParameter(f"give one of --bone, --limb or --body, not {' and '.join(given)}")
+        raise click.BadParameter(f"give one of --bone, --limb or --body, not {' and '.join(given)}")
     refuse_existing(out, overwrite)
     motion = _humanoid_motion(file, option, mapping, calibration)
     other = None if compare is None else _humanoid_motion(compare, option, mapping, calibration)
@@ -312,23 +350,24 @@ def sphere(
             path = render.render_limb(motion, limb, out, **common)
         else:
             path = render.render_body(motion, out, **common)
-    typer.echo(f"wrote {path}")
+    click.echo(f"wrote {path}")
 
 
-@app.command()
+@app.command("contacts")
+@click.argument("file", type=PATH, help=MAPPED_FILE)
+@click.option(
+    "--props", type=PATH, help="JSON list of props (sphere, bar, box, ground), see docs/scenarios.md."
+)
+@click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
+@click.option(
+    "--contact-tol",
+    type=click.FloatRange(min=0.0),
+    default=0.005,
+    help="Distance that counts as touching [m].",
+)
+@reader_options
 def contacts(
-    file: Annotated[
-        Path, typer.Argument(metavar="FILE", help="A motion file (mapped onto the humanoid first).")
-    ],
-    props: Annotated[
-        Path | None,
-        typer.Option(help="JSON list of props (sphere, bar, box, ground), see docs/scenarios.md."),
-    ] = None,
-    as_json: Annotated[bool, typer.Option("--json", help="Print the report as JSON.")] = False,
-    contact_tol: Annotated[
-        float, typer.Option(min=0.0, help="Distance that counts as touching [m].")
-    ] = 0.005,
-    option: OptionList = None,
+    file: Path, props: Path | None, as_json: bool, contact_tol: float, option: tuple[str, ...]
 ) -> None:
     """Self-contacts, prop contacts and ground penetration per frame."""
     from .constraints import check_contacts
@@ -337,7 +376,7 @@ def contacts(
     motion = _humanoid_motion(file, option)
     with naming(file):
         report = check_contacts(motion, items, contact_tol=contact_tol)
-    typer.echo(json.dumps(report.to_dict(), indent=2) if as_json else str(report))
+    click.echo(json.dumps(report.to_dict(), indent=2) if as_json else str(report))
 
 
 def _json_kind(value: Any) -> str:
@@ -382,17 +421,16 @@ def _read_props(path: Path) -> list[Any]:
     return items
 
 
-@app.command()
-def demo(
-    out: Annotated[Path, typer.Option(help="Folder to write into (created if needed).")] = Path(
-        "motionsphere-demo"
-    ),
-    variant: Annotated[str, typer.Option(help="Body: male, female or skeletal.")] = "male",
-    height: Annotated[float, typer.Option(help="Stature [m].")] = 1.75,
-    fps: Annotated[
-        float, typer.Option(callback=between(0, 1000, "Hz", open_low=True), help="Frame rate [Hz].")
-    ] = 60.0,
-) -> None:
+@app.command("demo")
+@click.option(
+    "--out", type=PATH, default="motionsphere-demo", help="Folder to write into (created if needed)."
+)
+@click.option("--variant", default="male", help="Body: male, female or skeletal.")
+@click.option("--height", type=float, default=1.75, help="Stature [m].")
+@click.option(
+    "--fps", type=float, default=60.0, callback=between(0, 1000, "Hz", open_low=True), help="Frame rate [Hz]."
+)
+def demo(out: Path, variant: str, height: float, fps: float) -> None:
     """Author a boxing hook on the humanoid from key poses and write it as BVH and OpenIA text.
 
     The files hook.bvh and hook.txt in OUT are the demo's own and are replaced on each run.
@@ -409,13 +447,13 @@ def demo(
     motion = boxing_hook(model, fps=fps)
     written = [save(motion, out / "hook.bvh", overwrite=True), save(motion, out / "hook.txt", overwrite=True)]
     s = motion.summary()
-    typer.echo(
+    click.echo(
         f"authored a right boxing hook on the {model!r}: {motion.num_frames} frames at {fps:g} Hz "
         f"({s['duration_s']:.2f} s), {len(s['joints'])} segments"
     )
     for p in written:
-        typer.echo(f"  wrote {p}")
-    typer.echo(f"next: motionsphere info {written[0]}")
+        click.echo(f"  wrote {p}")
+    click.echo(f"next: motionsphere info {written[0]}")
 
 
 def _register_command_groups() -> None:
@@ -430,24 +468,18 @@ def _register_command_groups() -> None:
 _register_command_groups()
 
 
-def _usage_errors() -> type[Exception]:
-    """The base class of typer's errors about the command line (click's ``ClickException``, from the
-    click that typer runs on: its own copy, or click)."""
-    return next(c for c in typer.BadParameter.__mro__ if c.__name__ == "ClickException")
-
-
-def _subcommand(command: Any, args: list[str]) -> Any:
+def _subcommand(command: click.Command, args: list[str]) -> click.Command:
     """The (sub)command that ``args`` run, as far as they name one."""
     for a in args:
-        sub = getattr(command, "commands", {}).get(a)
+        sub = command.commands.get(a) if isinstance(command, click.Group) else None
         if sub is None:
             break
         command = sub
     return command
 
 
-def _flags_of(command: Any) -> set[str]:
-    return {o for p in getattr(command, "params", ()) for o in getattr(p, "opts", ())}
+def _flags_of(command: click.Command) -> set[str]:
+    return {o for p in command.params for o in p.opts}
 
 
 def _error_line(e: BaseException, flags: Collection[str] = ()) -> str:
@@ -466,29 +498,28 @@ def _error_line(e: BaseException, flags: Collection[str] = ()) -> str:
 def main(argv: list[str] | None = None) -> int:
     """Entry point: run the app; every user error is one line on stderr and exit code 2.
 
-    Usage errors (typer's checks of arguments and flags) end with where the help is; motionsphere's
+    Usage errors (click's checks of arguments and flags) end with where the help is; motionsphere's
     own errors (bad files, bad options) are told in the words of the command line. Anything else
     is a bug and keeps its traceback.
     """
     args = sys.argv[1:] if argv is None else list(argv)
-    command = typer.main.get_command(app)
     try:
-        code = command.main(args=args, prog_name="motionsphere", standalone_mode=False)
-    except _usage_errors() as e:
-        if type(e).__name__ == "NoArgsIsHelpError":  # a bare group: its help is the answer
-            typer.echo(e.format_message())
-            return 0
+        code = app.main(args=args, prog_name="motionsphere", standalone_mode=False)
+    except click.exceptions.NoArgsIsHelpError as e:  # a bare group: its help is the answer
+        click.echo(e.format_message())
+        return 0
+    except click.ClickException as e:
         ctx = getattr(e, "ctx", None)
         see = f" (see '{ctx.command_path} --help')" if ctx is not None else ""
-        typer.echo(f"motionsphere: error: {' '.join(e.format_message().split())}{see}", err=True)
+        click.echo(f"motionsphere: error: {' '.join(e.format_message().split())}{see}", err=True)
         return 2
-    except typer.Abort:
-        typer.echo("motionsphere: aborted", err=True)
+    except click.Abort:
+        click.echo("motionsphere: aborted", err=True)
         return 1
     except (MotionError, OSError) as e:  # a bad file or option; a folder that cannot be made
-        flags = _flags_of(_subcommand(command, args))
+        flags = _flags_of(_subcommand(app, args))
         message = in_flags(_error_line(e, flags), flags)
-        typer.echo(f"motionsphere: error: {message}", err=True)
+        click.echo(f"motionsphere: error: {message}", err=True)
         return 2
     return code if isinstance(code, int) else 0
 

@@ -1,5 +1,9 @@
-"""What the ``motionsphere`` command and its command groups share: option parsing, the refusal of
-existing outputs, errors that name the file the user gave, and messages in the command's words."""
+"""What the ``motionsphere`` command and its command groups share: the path type of arguments, range
+checks of numbers, option parsing, the refusal of existing outputs, errors that name the file the
+user gave, and messages in the command's words.
+
+Commands are declared with click's own decorators (``@group.command``, ``@click.option``,
+``@click.argument(..., help=...)``); nothing here wraps them."""
 
 from __future__ import annotations
 
@@ -10,25 +14,50 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-import typer
+import click
 
 from ..errors import FileExists, MotionError, MotionValueError, OptionHint
 
-__all__ = ["between", "hint_for", "in_flags", "naming", "parse_options", "refuse_existing"]
+__all__ = [
+    "PATH",
+    "CommandGroup",
+    "between",
+    "hint_for",
+    "in_flags",
+    "naming",
+    "parse_options",
+    "refuse_existing",
+]
+
+PATH = click.Path(path_type=Path)
+"""The type of file and folder parameters: a :class:`~pathlib.Path`, checked by the command itself
+(so that a missing file is the toolkit's error, naming it)."""
 
 
-def between(low: float, high: float, unit: str, *, open_low: bool = False, open_high: bool = False) -> Any:
-    """A typer callback that refuses a number outside ``[low, high]`` (an end excluded where
+class CommandGroup(click.Group):
+    """A click group that lists its commands in the order they were added (a session's order:
+    ``info``, ``convert``, ``validate``...), not alphabetically; its subgroups are of its kind."""
+
+    group_class = type
+
+    def list_commands(self, ctx: click.Context) -> list[str]:
+        return list(self.commands)
+
+
+def between(
+    low: float, high: float, unit: str, *, open_low: bool = False, open_high: bool = False
+) -> Callable[[click.Context, click.Parameter, float | None], float | None]:
+    """A click callback that refuses a number outside ``[low, high]`` (an end excluded where
     open), NaN included, as a usage error naming the flag."""
 
-    def check(value: float | None) -> float | None:
+    def check(ctx: click.Context, param: click.Parameter, value: float | None) -> float | None:
         if value is None:
             return value
         above = low < value if open_low else low <= value
         below = value < high if open_high else value <= high
         if not (above and below):
             span = f"{'(' if open_low else '['}{low:g}, {high:g}{')' if open_high else ']'}"
-            raise typer.BadParameter(f"must be in {span} {unit}, got {value:g}")
+            raise click.BadParameter(f"must be in {span} {unit}, got {value:g}")
         return value
 
     return check

@@ -3,30 +3,29 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
 
-import typer
+import click
+
+from ._common import PATH
 
 
-def register(app: typer.Typer) -> None:
+def register(app: click.Group) -> None:
     """Add this module's commands to ``app``."""
 
     @app.command("calibrate")
+    @click.argument(
+        "paths", nargs=-1, required=True, type=PATH, metavar="PATH...",
+        help="Motion files, or folders whose motion files are the session.",
+    )  # fmt: skip
+    @click.option("--out", "-o", type=PATH, help="Write the calibration here (JSON).")
+    @click.option(
+        "--soft-tissue/--no-soft-tissue",
+        default=None,
+        help="Fit the upper arms' and thighs' soft-tissue turn (default: for sensed data).",
+    )
+    @click.option("--overwrite/--no-overwrite", default=False, help="Replace OUT if it exists.")
     def calibrate_command(
-        paths: Annotated[
-            list[Path], typer.Argument(help="Motion files, or folders whose motion files are the session.")
-        ],
-        out: Annotated[
-            Path | None, typer.Option("--out", "-o", help="Write the calibration here (JSON).")
-        ] = None,
-        soft_tissue: Annotated[
-            bool | None,
-            typer.Option(
-                "--soft-tissue/--no-soft-tissue",
-                help="Fit the upper arms' and thighs' soft-tissue turn (default: for sensed data).",
-            ),
-        ] = None,
-        overwrite: Annotated[bool, typer.Option(help="Replace OUT if it exists.")] = False,
+        paths: tuple[Path, ...], out: Path | None, soft_tissue: bool | None, overwrite: bool
     ) -> None:
         """Fit the elbows' and knees' hinge calibration of a session of recordings and print it.
 
@@ -54,6 +53,6 @@ def register(app: typer.Typer) -> None:
             motions = {n: load(f) for n, f in zip(names, files, strict=True)}
         label = str(paths[0]) if len(paths) == 1 else ", ".join(str(p) for p in paths)
         cal = calibrate(motions, session=label, soft_tissue=soft_tissue)
-        typer.echo("\n".join(cal.describe()))
+        click.echo("\n".join(cal.describe()))
         if out is not None:
-            typer.echo(f"wrote {cal.save(out, overwrite=overwrite)}")
+            click.echo(f"wrote {cal.save(out, overwrite=overwrite)}")

@@ -4,51 +4,52 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated
 
-import typer
+import click
+
+from ._common import PATH
 
 
-def register(app: typer.Typer) -> None:
+def register(app: click.Group) -> None:
     """Add this module's commands to ``app``."""
 
     @app.command("compare")
+    @click.argument("reference", type=PATH, help="The ground-truth motion file.")
+    @click.argument(
+        "candidates", nargs=-1, required=True, type=PATH, metavar="CANDIDATE...",
+        help="One or more motion files to judge (scenarios).",
+    )  # fmt: skip
+    @click.option("--align", default="none", help="Timing: none, resample or dtw.")
+    @click.option("--spatial", default="none", help="Placement: none, start or best (root and heading).")
+    @click.option("--space", default="global", help="Rotations compared: global or local (parent-relative).")
+    @click.option("--features", default="local", help="DTW features: local, global or positions.")
+    @click.option("--band", type=float, default=0.1, help="DTW band, a fraction of the longer motion (0, 1].")
+    @click.option("--segments", help="Comma-separated segments (default all).")
+    @click.option("--rows", default="auto", help="Table rows: auto, groups (the paper's) or segments.")
+    @click.option("--statistic", default="mean", help="Table cells: mean, rms, max, p50, p95.")
+    @click.option("--json", "as_json", is_flag=True, help="Print the reports as JSON.")
+    @click.option("--out", "-o", type=PATH, help="Write a report: .html, .md, .csv, .json, .png or .pdf.")
+    @click.option("--overwrite", is_flag=True, help="Replace OUT if it exists.")
+    @click.option("--humanoid", is_flag=True, help="Map onto the humanoid even when the skeletons agree.")
+    @click.option("--mapping", help="Segment map when mapping onto the humanoid.")
+    @click.option("--option", "-O", multiple=True, metavar="KEY=VALUE", help="Reader option (repeatable).")
     def compare_command(
-        reference: Annotated[Path, typer.Argument(metavar="REFERENCE", help="The ground-truth motion file.")],
-        candidates: Annotated[
-            list[Path],
-            typer.Argument(metavar="CANDIDATE", help="One or more motion files to judge (scenarios)."),
-        ],
-        align: Annotated[str, typer.Option(help="Timing: none, resample or dtw.")] = "none",
-        spatial: Annotated[
-            str, typer.Option(help="Placement: none, start or best (root and heading).")
-        ] = "none",
-        space: Annotated[
-            str, typer.Option(help="Rotations compared: global or local (parent-relative).")
-        ] = "global",
-        features: Annotated[str, typer.Option(help="DTW features: local, global or positions.")] = "local",
-        band: Annotated[float, typer.Option(help="DTW band, a fraction of the longer motion (0, 1].")] = 0.1,
-        segments: Annotated[str | None, typer.Option(help="Comma-separated segments (default all).")] = None,
-        rows: Annotated[
-            str, typer.Option(help="Table rows: auto, groups (the paper's) or segments.")
-        ] = "auto",
-        statistic: Annotated[str, typer.Option(help="Table cells: mean, rms, max, p50, p95.")] = "mean",
-        as_json: Annotated[bool, typer.Option("--json", help="Print the reports as JSON.")] = False,
-        out: Annotated[
-            Path | None,
-            typer.Option("--out", "-o", help="Write a report: .html, .md, .csv, .json, .png or .pdf."),
-        ] = None,
-        overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace OUT if it exists.")] = False,
-        humanoid: Annotated[
-            bool, typer.Option("--humanoid", help="Map onto the humanoid even when the skeletons agree.")
-        ] = False,
-        mapping: Annotated[
-            str | None, typer.Option(help="Segment map when mapping onto the humanoid.")
-        ] = None,
-        option: Annotated[
-            list[str] | None,
-            typer.Option("--option", "-O", metavar="KEY=VALUE", help="Reader option (repeatable)."),
-        ] = None,
+        reference: Path,
+        candidates: tuple[Path, ...],
+        align: str,
+        spatial: str,
+        space: str,
+        features: str,
+        band: float,
+        segments: str | None,
+        rows: str,
+        statistic: str,
+        as_json: bool,
+        out: Path | None,
+        overwrite: bool,
+        humanoid: bool,
+        mapping: str | None,
+        option: tuple[str, ...],
     ) -> None:
         """Compare motions with a reference: per-segment angular deviation and joint position error.
 
@@ -91,7 +92,7 @@ def register(app: typer.Typer) -> None:
                 "tables": [t.to_dict() for t in tables],
                 "comparisons": [r.to_dict() for r in reports],
             }
-            typer.echo(json.dumps(doc, indent=2))
+            click.echo(json.dumps(doc, indent=2))
         else:
             from rich.console import Console
 
@@ -100,4 +101,4 @@ def register(app: typer.Typer) -> None:
             )
         if out is not None:
             path = write_report(reports, out, overwrite=overwrite)
-            typer.echo(f"wrote {path}", err=as_json)
+            click.echo(f"wrote {path}", err=as_json)

@@ -7,9 +7,10 @@ import signal
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Annotated
 
-import typer
+import click
+
+from ._common import PATH
 
 
 @contextmanager
@@ -38,57 +39,58 @@ def _stop_signals() -> Iterator[None]:
             signal.signal(s, handler)
 
 
-def register(app: typer.Typer) -> None:
+def register(app: click.Group) -> None:
     """Add this module's commands to ``app``."""
 
-    @app.command()
+    @app.command("editor")
+    @click.argument(
+        "file",
+        required=False,
+        help="A motion file (any readable format) or library:<id> (an entry of --library); "
+        "default: the embedded boxing hook.",
+    )
+    @click.option("--host", default="127.0.0.1", help="Address to listen on (127.0.0.1: this machine only).")
+    @click.option("--port", type=int, default=8080, help="Port to listen on (the next free one if taken).")
+    @click.option(
+        "--autosave-dir",
+        type=PATH,
+        help="Where each tab's work is autosaved (default ~/.cache/motionsphere/editor).",
+    )
+    @click.option("--no-autosave", is_flag=True, help="Keep edits in memory only.")
+    @click.option(
+        "--out-dir",
+        type=PATH,
+        help="Folder that 'Save on server' and 'Save as scenario' write to (default: here).",
+    )
+    @click.option(
+        "--library",
+        type=PATH,
+        help="The motion library (join/blend with its motions, 'Save to library'); default "
+        "$MOTIONSPHERE_LIBRARY or the user's data folder.",
+    )
+    @click.option(
+        "--option",
+        "-O",
+        multiple=True,
+        metavar="KEY=VALUE",
+        help="Reader option (repeatable), e.g. -O fps=100.",
+    )
+    @click.option(
+        "--allow-origin",
+        multiple=True,
+        help="A web origin (http://host:port) allowed to connect besides the editor's own page "
+        "(repeatable; '*' allows any). By default pages of other sites are refused.",
+    )
     def editor(
-        file: Annotated[
-            str | None,
-            typer.Argument(
-                metavar="FILE",
-                help="A motion file (any readable format) or library:<id> (an entry of --library); "
-                "default: the embedded boxing hook.",
-            ),
-        ] = None,
-        host: Annotated[str, typer.Option(help="Address to listen on (127.0.0.1: this machine only).")] = (
-            "127.0.0.1"
-        ),
-        port: Annotated[int, typer.Option(help="Port to listen on (the next free one if taken).")] = 8080,
-        autosave_dir: Annotated[
-            Path | None,
-            typer.Option(help="Where each tab's work is autosaved (default ~/.cache/motionsphere/editor)."),
-        ] = None,
-        no_autosave: Annotated[
-            bool, typer.Option("--no-autosave", help="Keep edits in memory only.")
-        ] = False,
-        out_dir: Annotated[
-            Path | None,
-            typer.Option(
-                help="Folder that 'Save on server' and 'Save as scenario' write to (default: here)."
-            ),
-        ] = None,
-        library: Annotated[
-            Path | None,
-            typer.Option(
-                help="The motion library (join/blend with its motions, 'Save to library'); default "
-                "$MOTIONSPHERE_LIBRARY or the user's data folder."
-            ),
-        ] = None,
-        option: Annotated[
-            list[str] | None,
-            typer.Option(
-                "--option", "-O", metavar="KEY=VALUE", help="Reader option (repeatable), e.g. -O fps=100."
-            ),
-        ] = None,
-        allow_origin: Annotated[
-            list[str] | None,
-            typer.Option(
-                "--allow-origin",
-                help="A web origin (http://host:port) allowed to connect besides the editor's own page "
-                "(repeatable; '*' allows any). By default pages of other sites are refused.",
-            ),
-        ] = None,
+        file: str | None,
+        host: str,
+        port: int,
+        autosave_dir: Path | None,
+        no_autosave: bool,
+        out_dir: Path | None,
+        library: Path | None,
+        option: tuple[str, ...],
+        allow_origin: tuple[str, ...],
     ) -> None:
         """Open the editor in the browser: pose (FK/IK), keyframes, ops, props, Motion-Sphere, export."""
         try:

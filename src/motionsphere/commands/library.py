@@ -8,25 +8,22 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated
 
-import typer
+import click
 
-library_app = typer.Typer(
-    no_args_is_help=True,
-    rich_markup_mode=None,  # plain help, as the main command's
-    help="The unit-motion library: a SQLite file of motions, tags and provenance.",
+from ._common import PATH, CommandGroup
+
+library_app = CommandGroup(
+    "library", help="The unit-motion library: a SQLite file of motions, tags and provenance."
 )
 
-LibraryOption = Annotated[
-    Path | None,
-    typer.Option(
-        "--library",
-        "-L",
-        help="Library file (default: $MOTIONSPHERE_LIBRARY or ~/.local/share/motionsphere/library.sqlite).",
-    ),
-]
-JsonOption = Annotated[bool, typer.Option("--json", help="Print JSON instead of text.")]
+library_option = click.option(
+    "--library",
+    "-L",
+    type=PATH,
+    help="Library file (default: $MOTIONSPHERE_LIBRARY or ~/.local/share/motionsphere/library.sqlite).",
+)
+json_option = click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text.")
 
 
 def _open(path: Path | None, *, create: bool = False):
@@ -36,33 +33,40 @@ def _open(path: Path | None, *, create: bool = False):
 
 
 @library_app.command("init")
-def init(library: LibraryOption = None) -> None:
+@library_option
+def init(library: Path | None) -> None:
     """Create the library file (and its folder); an existing library is left as it is."""
     from ..library import SCHEMA_VERSION
 
     with _open(library, create=True) as lib:
-        typer.echo(f"library {lib.path} (schema {SCHEMA_VERSION}): {len(lib)} motions")
+        click.echo(f"library {lib.path} (schema {SCHEMA_VERSION}): {len(lib)} motions")
 
 
 @library_app.command("add")
+@click.argument(
+    "paths", nargs=-1, required=True, type=PATH, metavar="PATH...",
+    help="Motion files and folders (imported recursively).",
+)  # fmt: skip
+@click.option("--tag", "-t", multiple=True, metavar="KEY=VALUE", help="A tag for every motion.")
+@click.option("--id", help="The id of a single file (default: its stem).")
+@click.option(
+    "--prefix", default="", show_default=False, help="Put this before each file stem to make the ids."
+)
+@click.option("--infer/--no-infer", default=True, help="Tag from the file names (body part, action...).")
+@click.option("--duplicates", default="skip", help="A motion stored already (same content): skip or error.")
+@click.option("--per-file", is_flag=True, help="Commit each file (a crash keeps those done).")
+@library_option
+@json_option
 def add(
-    paths: Annotated[
-        list[Path], typer.Argument(metavar="PATH", help="Motion files and folders (imported recursively).")
-    ],
-    tag: Annotated[
-        list[str] | None, typer.Option("--tag", "-t", metavar="KEY=VALUE", help="A tag for every motion.")
-    ] = None,
-    id: Annotated[str | None, typer.Option(help="The id of a single file (default: its stem).")] = None,
-    prefix: Annotated[str, typer.Option(help="Put this before each file stem to make the ids.")] = "",
-    infer: Annotated[bool, typer.Option(help="Tag from the file names (body part, action...).")] = True,
-    duplicates: Annotated[
-        str, typer.Option(help="A motion stored already (same content): skip or error.")
-    ] = "skip",
-    per_file: Annotated[
-        bool, typer.Option("--per-file", help="Commit each file (a crash keeps those done).")
-    ] = False,
-    library: LibraryOption = None,
-    as_json: JsonOption = False,
+    paths: tuple[Path, ...],
+    tag: tuple[str, ...],
+    id: str | None,
+    prefix: str,
+    infer: bool,
+    duplicates: str,
+    per_file: bool,
+    library: Path | None,
+    as_json: bool,
 ) -> None:
     """Import motion files or folders; the whole import is one transaction unless --per-file."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
@@ -85,50 +89,50 @@ def add(
             report = lib.add(paths, tags=tags, infer=infer, id=id, prefix=prefix, on_duplicate=duplicates,
                              atomic=not per_file, progress=progress)  # fmt: skip
         if as_json:
-            typer.echo(json.dumps(report.to_dict(), indent=2))
+            click.echo(json.dumps(report.to_dict(), indent=2))
         else:
-            typer.echo(f"{lib.path}: {report}")
+            click.echo(f"{lib.path}: {report}")
 
 
 @library_app.command("list")
-def list_(
-    filters: Annotated[
-        list[str] | None,
-        typer.Argument(metavar="KEY=VALUE", help="Tag filters; all must match (VALUE * = any)."),
-    ] = None,
-    library: LibraryOption = None,
-    as_json: JsonOption = False,
-) -> None:
+@click.argument(
+    "filters", nargs=-1, metavar="[KEY=VALUE]...", help="Tag filters; all must match (VALUE * = any)."
+)
+@library_option
+@json_option
+def list_(filters: tuple[str, ...], library: Path | None, as_json: bool) -> None:
     """List the motions (optionally those whose tags match)."""
     from ..library import parse_tags
 
     with _open(library) as lib:
         entries = lib.find(parse_tags(filters or (), where="filter"))
     if as_json:
-        typer.echo(json.dumps([e.to_dict() for e in entries], indent=2))
+        click.echo(json.dumps([e.to_dict() for e in entries], indent=2))
         return
     if not entries:
-        typer.echo("no motions" + (" match" if filters else ""))
+        click.echo("no motions" + (" match" if filters else ""))
         return
     width = max(len(e.id) for e in entries)
     for e in entries:
-        typer.echo(f"{e.id:<{width}}  {e.kind:<8}  {e.num_frames:>5} fr {e.fps:>5g} Hz  {e.tag_text()}")
-    typer.echo(f"{len(entries)} motion{'s' if len(entries) != 1 else ''}")
+        click.echo(f"{e.id:<{width}}  {e.kind:<8}  {e.num_frames:>5} fr {e.fps:>5g} Hz  {e.tag_text()}")
+    click.echo(f"{len(entries)} motion{'s' if len(entries) != 1 else ''}")
+
+
+motion_id = click.argument("id", help="The motion's id.")
 
 
 @library_app.command("show")
-def show(
-    id: Annotated[str, typer.Argument(metavar="ID", help="The motion's id.")],
-    library: LibraryOption = None,
-    as_json: JsonOption = False,
-) -> None:
+@motion_id
+@library_option
+@json_option
+def show(id: str, library: Path | None, as_json: bool) -> None:
     """Describe one motion and its provenance chain (parents and the exact steps)."""
     with _open(library) as lib:
         entry = lib.entry(id)
         chain = lib.provenance(id)
         kids = lib.children(id)
     if as_json:
-        typer.echo(json.dumps({**entry.to_dict(), "provenance": chain.to_dict()["chain"], "children": kids},
+        click.echo(json.dumps({**entry.to_dict(), "provenance": chain.to_dict()["chain"], "children": kids},
                               indent=2))  # fmt: skip
         return
     lines = [str(entry), "provenance", *("  " + line for line in str(chain).splitlines())]
@@ -139,66 +143,60 @@ def show(
             lines += [f"  {i + 1}. {json.dumps(s, separators=(',', ':'))}" for i, s in enumerate(steps)]
     if kids:
         lines.append("derived   " + ", ".join(kids))
-    typer.echo("\n".join(lines))
+    click.echo("\n".join(lines))
 
 
 @library_app.command("tag")
-def tag(
-    id: Annotated[str, typer.Argument(metavar="ID", help="The motion's id.")],
-    tags: Annotated[
-        list[str] | None, typer.Argument(metavar="KEY=VALUE", help="Tags to add or change.")
-    ] = None,
-    remove: Annotated[list[str] | None, typer.Option("--remove", "-r", help="A tag key to delete.")] = None,
-    library: LibraryOption = None,
-) -> None:
+@motion_id
+@click.argument("tags", nargs=-1, metavar="[KEY=VALUE]...", help="Tags to add or change.")
+@click.option("--remove", "-r", multiple=True, help="A tag key to delete.")
+@library_option
+def tag(id: str, tags: tuple[str, ...], remove: tuple[str, ...], library: Path | None) -> None:
     """Add, change or delete tags of a motion."""
     from ..library import parse_tags
 
     with _open(library) as lib:
         entry = lib.tag(id, parse_tags(tags or ()), remove or ())
-    typer.echo(f"{entry.id}: {entry.tag_text() or '(no tags)'}")
+    click.echo(f"{entry.id}: {entry.tag_text() or '(no tags)'}")
 
 
 @library_app.command("export")
-def export(
-    id: Annotated[str, typer.Argument(metavar="ID", help="The motion's id.")],
-    out: Annotated[Path, typer.Argument(metavar="OUT", help="File to write; its ending picks the format.")],
-    format: Annotated[str | None, typer.Option(help="Format name, if the ending is ambiguous.")] = None,
-    overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace OUT if it exists.")] = False,
-    library: LibraryOption = None,
-) -> None:
+@motion_id
+@click.argument("out", type=PATH, help="File to write; its ending picks the format.")
+@click.option("--format", help="Format name, if the ending is ambiguous.")
+@click.option("--overwrite", is_flag=True, help="Replace OUT if it exists.")
+@library_option
+def export(id: str, out: Path, format: str | None, overwrite: bool, library: Path | None) -> None:
     """Write a stored motion to a file of any writable format."""
     with _open(library) as lib:
         path = lib.export(id, out, format=format, overwrite=overwrite)
-    typer.echo(f"wrote {path}")
+    click.echo(f"wrote {path}")
 
 
 @library_app.command("remove")
-def remove(
-    id: Annotated[str, typer.Argument(metavar="ID", help="The motion's id.")],
-    force: Annotated[
-        bool, typer.Option("--force", help="Remove it even if other motions were derived from it.")
-    ] = False,
-    library: LibraryOption = None,
-) -> None:
+@motion_id
+@click.option("--force", is_flag=True, help="Remove it even if other motions were derived from it.")
+@library_option
+def remove(id: str, force: bool, library: Path | None) -> None:
     """Delete a motion (refused while derived motions depend on it, unless --force)."""
     with _open(library) as lib:
         lib.remove(id, force=force)
-    typer.echo(f"removed {id}")
+    click.echo(f"removed {id}")
 
 
 @library_app.command("check")
-def check(library: LibraryOption = None) -> None:
+@library_option
+def check(library: Path | None) -> None:
     """Check the file: SQLite integrity, links, and that every motion decodes to its hash (exit 1 if not)."""
     with _open(library) as lib:
         problems = lib.check()
         n = len(lib)
     if problems:
-        typer.echo("\n".join(problems))
-        raise typer.Exit(1)
-    typer.echo(f"ok: {n} motions")
+        click.echo("\n".join(problems))
+        raise click.exceptions.Exit(1)
+    click.echo(f"ok: {n} motions")
 
 
-def register(app: typer.Typer) -> None:
+def register(app: click.Group) -> None:
     """Add the ``library`` command group to ``app``."""
-    app.add_typer(library_app, name="library")
+    app.add_command(library_app)

@@ -4,34 +4,33 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Any
 
-import typer
+import click
 
-DataRoot = Annotated[
-    Path | None,
-    typer.Option("--data-root", help="Folder relative motion paths are also looked for in."),
-]
-LibraryPath = Annotated[
-    Path | None,
-    typer.Option(
-        "--library",
-        "-L",
-        help="Library for library:<id> motions (default: the user's library, when there is one).",
-    ),
-]
-Overrides = Annotated[
-    list[str] | None,
-    typer.Option(
-        "--set",
-        "-s",
-        metavar="KEY=VALUE",
-        help="Override by dotted path (repeatable), e.g. -s steps.2.speed=fast.",
-    ),
-]
+from ._common import PATH
+
+scenario_file = click.argument("file", type=PATH, help="A scenario file (YAML).")
+data_root_option = click.option(
+    "--data-root", type=PATH, help="Folder relative motion paths are also looked for in."
+)
+library_option = click.option(
+    "--library",
+    "-L",
+    type=PATH,
+    help="Library for library:<id> motions (default: the user's library, when there is one).",
+)
+overrides_option = click.option(
+    "--set",
+    "-s",
+    "set_",
+    multiple=True,
+    metavar="KEY=VALUE",
+    help="Override by dotted path (repeatable), e.g. -s steps.2.speed=fast.",
+)
 
 
-def _overrides(items: list[str] | None) -> dict[str, Any]:
+def _overrides(items: tuple[str, ...]) -> dict[str, Any]:
     from ._common import parse_options
 
     return parse_options(items, "override")
@@ -62,36 +61,41 @@ def _param_line(p: dict[str, Any]) -> str:
     return f"{head}  {p['kind']}{unit}{span}{choices}: {p['doc']}"
 
 
-def register(app: typer.Typer) -> None:
-    """Add ``scenario run`` and ``scenario check`` to ``app``."""
-    group = typer.Typer(
-        no_args_is_help=True, rich_markup_mode=None, help="Run or check scenario files (YAML)."
-    )
-    app.add_typer(group, name="scenario")
+def register(app: click.Group) -> None:
+    """Add ``scenario run``, ``scenario ops`` and ``scenario check`` to ``app``."""
+
+    @app.group("scenario", help="Run or check scenario files (YAML).")
+    def group() -> None:
+        """The ``scenario`` command group."""
 
     @group.command("run")
+    @scenario_file
+    @click.option("--out", "-o", type=PATH, help="Write the motion here (any writable format).")
+    @data_root_option
+    @click.option("--report", type=PATH, help="Also write the JSON report here.")
+    @click.option(
+        "--out-dir", type=PATH, help="Without -o: folder for the scenario's outputs (default: here)."
+    )
+    @click.option("--overwrite", is_flag=True, help="Replace existing output files.")
+    @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
+    @overrides_option
+    @library_option
+    @click.option(
+        "--unconstrained/--no-unconstrained",
+        default=True,
+        help="Also run the steps without the props and report whether that run crosses each bar.",
+    )
     def run(
-        file: Annotated[Path, typer.Argument(metavar="FILE", help="A scenario file (YAML).")],
-        out: Annotated[
-            Path | None, typer.Option("--out", "-o", help="Write the motion here (any writable format).")
-        ] = None,
-        data_root: DataRoot = None,
-        report: Annotated[Path | None, typer.Option(help="Also write the JSON report here.")] = None,
-        out_dir: Annotated[
-            Path | None, typer.Option(help="Without -o: folder for the scenario's outputs (default: here).")
-        ] = None,
-        overwrite: Annotated[
-            bool, typer.Option("--overwrite", help="Replace existing output files.")
-        ] = False,
-        as_json: Annotated[bool, typer.Option("--json", help="Print the report as JSON.")] = False,
-        set_: Overrides = None,
-        library: LibraryPath = None,
-        unconstrained: Annotated[
-            bool,
-            typer.Option(
-                help="Also run the steps without the props and report whether that run crosses each bar."
-            ),
-        ] = True,
+        file: Path,
+        out: Path | None,
+        data_root: Path | None,
+        report: Path | None,
+        out_dir: Path | None,
+        overwrite: bool,
+        as_json: bool,
+        set_: tuple[str, ...],
+        library: Path | None,
+        unconstrained: bool,
     ) -> None:
         """Run a scenario; write the motion (and report). Exit code 1 when a check fails (the
         Motion-Sphere validation included), unless the scenario waives it with a reason."""
@@ -115,35 +119,33 @@ def register(app: typer.Typer) -> None:
             written = result.save(*items, overwrite=overwrite)
         else:
             written = result.save(out_dir=out_dir, overwrite=overwrite)
-        typer.echo(json.dumps(result.to_dict(), indent=2) if as_json else str(result))
+        click.echo(json.dumps(result.to_dict(), indent=2) if as_json else str(result))
         for p in written:
-            typer.echo(f"wrote {p}", err=as_json)
+            click.echo(f"wrote {p}", err=as_json)
         if not result.ok:
-            raise typer.Exit(1)
+            raise click.exceptions.Exit(1)
 
     @group.command("ops")
-    def ops(
-        as_json: Annotated[bool, typer.Option("--json", help="Print the declarations as JSON.")] = False,
-    ) -> None:
+    @click.option("--json", "as_json", is_flag=True, help="Print the declarations as JSON.")
+    def ops(as_json: bool) -> None:
         """List the operations a step (or an editing session) can use, with their parameters."""
         from ..edit.operations import OPERATIONS
 
         described = [op.describe() for op in OPERATIONS.values()]
         if as_json:
-            typer.echo(json.dumps(described, indent=2))
+            click.echo(json.dumps(described, indent=2))
             return
         for d in described:
-            typer.echo(f"{d['name']} ({d['family']}; touches {d['touches']}): {d['doc']}")
+            click.echo(f"{d['name']} ({d['family']}; touches {d['touches']}): {d['doc']}")
             for name, p in d["params"].items():
-                typer.echo(f"  {name}{_param_line(p)}")
+                click.echo(f"  {name}{_param_line(p)}")
 
     @group.command("check")
-    def check(
-        file: Annotated[Path, typer.Argument(metavar="FILE", help="A scenario file (YAML).")],
-        data_root: DataRoot = None,
-        set_: Overrides = None,
-        library: LibraryPath = None,
-    ) -> None:
+    @scenario_file
+    @data_root_option
+    @overrides_option
+    @library_option
+    def check(file: Path, data_root: Path | None, set_: tuple[str, ...], library: Path | None) -> None:
         """Validate a scenario file without running it; also checks that its motions can be found."""
         from ..edit.session import MotionSources
         from ..errors import MotionValueError
@@ -163,4 +165,4 @@ def register(app: typer.Typer) -> None:
             if not any(p.is_file() for p in src.candidates(ref)):
                 tried = ", ".join(str(p) for p in src.candidates(ref))
                 raise MotionValueError(f"{file}: motion {ref!r} not found (tried {tried})")
-        typer.echo(f"{file}: ok — scenario {sc.name!r}, {len(sc.steps)} steps, {len(sc.props)} props")
+        click.echo(f"{file}: ok — scenario {sc.name!r}, {len(sc.steps)} steps, {len(sc.props)} props")

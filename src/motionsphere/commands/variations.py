@@ -4,38 +4,43 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated
 
-import typer
+import click
+
+from ._common import PATH
 
 
+@click.command("variations")
+@click.argument(
+    "scenario", type=PATH, metavar="SWEEP",
+    help="A sweep file that names its scenario, or the scenario (with --sweep).",
+)  # fmt: skip
+@click.option("-n", "--count", "n", type=int, help="Number of variations (a grid defaults to all).")
+@click.option("-o", "--out", type=PATH, default="variations", help="Folder for the motions and the index.")
+@click.option("--sweep", type=PATH, help="The sweep file (which parameters vary, how).")
+@click.option("--scheduler", help="Dask scheduler address (tcp://host:8786); default: a local pool.")
+@click.option("--workers", type=int, default=2, help="Processes of the local pool.")
+@click.option("--serial", is_flag=True, help="Run in this process (no pool).")
+@click.option("--seed", type=int, help="Replace the sweep's seed.")
+@click.option("--data-root", type=PATH, help="Where relative motion paths are read.")
+@click.option("--library", "-L", type=PATH, help="Library for library:<id> motions.")
+@click.option("--format", default="bvh", help="Motion file format or ending (bvh, openia, glb...).")
+@click.option("--batch-size", type=int, help="Variations per task.")
+@click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
 def variations(
-    scenario: Annotated[
-        Path,
-        typer.Argument(
-            metavar="SWEEP", help="A sweep file that names its scenario, or the scenario (with --sweep)."
-        ),
-    ],
-    n: Annotated[
-        int | None, typer.Option("-n", "--count", help="Number of variations (a grid defaults to all).")
-    ] = None,
-    out: Annotated[Path, typer.Option("-o", "--out", help="Folder for the motions and the index.")] = Path(
-        "variations"
-    ),
-    sweep: Annotated[Path | None, typer.Option(help="The sweep file (which parameters vary, how).")] = None,
-    scheduler: Annotated[
-        str | None, typer.Option(help="Dask scheduler address (tcp://host:8786); default: a local pool.")
-    ] = None,
-    workers: Annotated[int, typer.Option(help="Processes of the local pool.")] = 2,
-    serial: Annotated[bool, typer.Option("--serial", help="Run in this process (no pool).")] = False,
-    seed: Annotated[int | None, typer.Option(help="Replace the sweep's seed.")] = None,
-    data_root: Annotated[Path | None, typer.Option(help="Where relative motion paths are read.")] = None,
-    library: Annotated[
-        Path | None, typer.Option("--library", "-L", help="Library for library:<id> motions.")
-    ] = None,
-    format: Annotated[str, typer.Option(help="Motion file format or ending (bvh, openia, glb...).")] = "bvh",
-    batch_size: Annotated[int | None, typer.Option(help="Variations per task.")] = None,
-    as_json: Annotated[bool, typer.Option("--json", help="Print the report as JSON.")] = False,
+    scenario: Path,
+    n: int | None,
+    out: Path,
+    sweep: Path | None,
+    scheduler: str | None,
+    workers: int,
+    serial: bool,
+    seed: int | None,
+    data_root: Path | None,
+    library: Path | None,
+    format: str,
+    batch_size: int | None,
+    as_json: bool,
 ) -> None:
     """Run a scenario once per variation of a sweep; write N motions plus index.csv/.parquet.
 
@@ -64,9 +69,9 @@ def variations(
             scheduler=scheduler, workers=workers, seed=seed, data_root=data_root, library=lib,
             batch_size=batch_size, progress=lambda done, total: bar.update(task, completed=done, total=total),
         )  # fmt: skip
-    typer.echo(json.dumps(report.to_dict(), indent=2) if as_json else str(report))
+    click.echo(json.dumps(report.to_dict(), indent=2) if as_json else str(report))
     if report.failed:
-        raise typer.Exit(1)
+        raise click.exceptions.Exit(1)
 
 
 def _mentions_library(*files: Path | None) -> bool:
@@ -80,6 +85,6 @@ def _mentions_library(*files: Path | None) -> bool:
     return False
 
 
-def register(app: typer.Typer) -> None:
+def register(app: click.Group) -> None:
     """Add the ``variations`` command to ``app``."""
-    app.command("variations")(variations)
+    app.add_command(variations)
