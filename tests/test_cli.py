@@ -165,8 +165,6 @@ def test_sphere_pictures(tmp_path: Path):
 
 def _commands() -> list[list[str]]:
     """Every command and subcommand, as the words that run it."""
-    import typer
-
     from motionsphere.cli import app
 
     out: list[list[str]] = []
@@ -176,7 +174,7 @@ def _commands() -> list[list[str]]:
         for name, sub in sorted(getattr(cmd, "commands", {}).items()):
             walk(sub, [*words, name])
 
-    walk(typer.main.get_command(app), [])
+    walk(app, [])
     return out
 
 
@@ -184,7 +182,8 @@ def test_help_is_plain_text_with_units_and_no_metavar_on_flags():
     r = run("validate", "--help")
     assert r.returncode == 0
     assert "Allowed excursion outside a joint's area [deg]; default 5 (IMU)" in " ".join(r.stdout.split())
-    assert "-O, --option KEY=VALUE" in r.stdout and "{FILE}" in r.stdout
+    assert "-O, --option KEY=VALUE" in r.stdout and "Usage: motionsphere validate [OPTIONS] FILE\n" in r.stdout
+    assert "  FILE  A motion file (mapped onto the humanoid first)." in r.stdout  # arguments have help
     assert "Distance that counts as touching [m]." in " ".join(run("contacts", "--help").stdout.split())
     for words in _commands():
         text = run(*words, "--help").stdout

@@ -18,15 +18,19 @@ import motionsphere as ms
 
 #: Libraries that cost more to import than reading a small motion file takes.
 HEAVY = ("scipy", "matplotlib", "plotly", "viser", "polars", "pyarrow", "pandas", "yaml", "sqlite3",
-         "typer", "rich", "click", "dask")  # fmt: skip
+         "typer", "pydantic", "rich", "click", "dask")  # fmt: skip
+
+
+def _modules_after(code: str) -> set[str]:
+    """Every module in ``sys.modules`` after running ``code`` in a fresh interpreter."""
+    probe = f"{code}\nimport json, sys\nprint(json.dumps(sorted(sys.modules)))"
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout
+    return set(json.loads(out.strip().splitlines()[-1]))
 
 
 def _imported_after(code: str) -> list[str]:
     """The top-level packages of :data:`HEAVY` in ``sys.modules`` after running ``code``."""
-    probe = f"{code}\nimport json, sys\nprint(json.dumps(sorted({{m.split('.')[0] for m in sys.modules}})))"
-    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout
-    loaded = set(json.loads(out.strip().splitlines()[-1]))
-    return sorted(loaded & set(HEAVY))
+    return sorted({m.split(".")[0] for m in _modules_after(code)} & set(HEAVY))
 
 
 def test_import_motionsphere_imports_no_heavy_library():
@@ -43,6 +47,17 @@ def test_mapping_a_bvh_file_onto_the_humanoid_imports_no_heavy_library():
     """What ``motionsphere info`` does besides parsing its arguments: read, calibrate, map."""
     path = require_shared_data("bvh-cmu", "01_01.bvh")
     assert _imported_after(f"import motionsphere as ms\nms.to_humanoid(ms.load({str(path)!r}))") == []
+
+
+@pytest.mark.parametrize("words", [["--help"], ["info", "--help"], ["info"], ["info", "--json"]])
+def test_the_commands_start_up_for_info_imports_click_alone(words):
+    """``motionsphere info 01_01.bvh`` (and the help) through ``cli.main``, the entry point: the
+    command line is parsed by click, never typer or pydantic, and no scipy, editor or plotting."""
+    args = [*words, str(require_shared_data("bvh-cmu", "01_01.bvh"))] if words[-1] != "--help" else words
+    code = f"import sys\nfrom motionsphere.cli import main\nassert main({args!r}) == 0, 'the command failed'"
+    loaded = _modules_after(code)
+    assert sorted({m.split(".")[0] for m in loaded} & set(HEAVY)) == ["click"]
+    assert not {m for m in loaded if m.startswith(("motionsphere.editor", "motionsphere.sphere.render"))}
 
 
 def test_the_public_names_still_resolve_lazily():
