@@ -182,13 +182,36 @@ def test_help_is_plain_text_with_units_and_no_metavar_on_flags():
     r = run("validate", "--help")
     assert r.returncode == 0
     assert "Allowed excursion outside a joint's area [deg]; default 5 (IMU)" in " ".join(r.stdout.split())
-    assert "-O, --option KEY=VALUE" in r.stdout and "Usage: motionsphere validate [OPTIONS] FILE\n" in r.stdout
+    assert "-O, --option KEY=VALUE" in r.stdout
+    assert r.stdout.startswith("Usage: motionsphere validate [OPTIONS] FILE\n")
     assert "  FILE  A motion file (mapped onto the humanoid first)." in r.stdout  # arguments have help
     assert "Distance that counts as touching [m]." in " ".join(run("contacts", "--help").stdout.split())
     for words in _commands():
         text = run(*words, "--help").stdout
         assert text.startswith("Usage: motionsphere"), words
         assert "<bool>" not in text and "╭" not in text, (words, text)
+
+
+def test_every_argument_has_its_help_and_the_commands_come_in_a_sessions_order():
+    import click
+
+    from motionsphere.cli import app
+
+    def walk(cmd, words):
+        for p in cmd.params:
+            assert not isinstance(p, click.Argument) or p.help, (words, p.name)
+        for name, sub in getattr(cmd, "commands", {}).items():
+            walk(sub, [*words, name])
+
+    walk(app, [])
+    text = run("--help").stdout
+    listed = [line.split()[0] for line in text.split("Commands:")[1].splitlines() if line.strip()]
+    assert listed[:4] == ["info", "convert", "validate", "repair"] and listed[-2:] == ["library", "scenario"]
+    assert "Positional arguments:\n  FILE  A motion file.\n" in run("info", "--help").stdout
+    text = run("library", "--help").stdout
+    assert [line.split()[0] for line in text.split("Commands:")[1].splitlines() if line.strip()][:3] == [
+        "init", "add", "list"
+    ]  # fmt: skip
 
 
 def test_usage_errors_are_one_line_and_exit_2():
