@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 import re
-from collections.abc import Callable, Collection, Iterator
+from collections.abc import Callable, Collection, Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -95,7 +95,7 @@ def naming(path: Path) -> Iterator[None]:
         raise e.located(path) from None
 
 
-def parse_options(items: list[str] | None, what: str = "option") -> dict[str, Any]:
+def parse_options(items: Iterable[str] | None, what: str = "option") -> dict[str, Any]:
     """``KEY=VALUE`` items as a dict, each value read as JSON (else kept as text); ``what`` names
     an item in the error (``option``, ``override``)."""
     out: dict[str, Any] = {}

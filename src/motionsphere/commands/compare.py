@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from ._common import PATH
+from ._common import PATH, parse_options, refuse_existing
 
 
 def register(app: click.Group) -> None:
@@ -61,7 +61,6 @@ def register(app: click.Group) -> None:
         from ..errors import MotionValueError
         from ..evaluate.compare import compare
         from ..report import comparison_tables, console_table, write_report
-        from ._common import parse_options, refuse_existing
 
         if rows not in ("auto", "groups", "segments"):
             raise MotionValueError(f"unknown --rows {rows!r}; valid: auto, groups, segments")

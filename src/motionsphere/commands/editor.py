@@ -10,7 +10,7 @@ from pathlib import Path
 
 import click
 
-from ._common import PATH
+from ._common import PATH, parse_options
 
 
 @contextmanager
@@ -111,7 +111,6 @@ def register(app: click.Group) -> None:
             motion, source = on_humanoid(lib.get(file.removeprefix("library:"))), file
         elif file is not None:
             from .. import load
-            from ._common import parse_options
 
             motion, source = on_humanoid(load(file, **parse_options(option))), str(Path(file).resolve())
         with _stop_signals():

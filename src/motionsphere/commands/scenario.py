@@ -8,7 +8,7 @@ from typing import Any
 
 import click
 
-from ._common import PATH
+from ._common import PATH, naming, parse_options, refuse_existing
 
 scenario_file = click.argument("file", type=PATH, help="A scenario file (YAML).")
 data_root_option = click.option(
@@ -31,8 +31,6 @@ overrides_option = click.option(
 
 
 def _overrides(items: tuple[str, ...]) -> dict[str, Any]:
-    from ._common import parse_options
-
     return parse_options(items, "override")
 
 
@@ -100,7 +98,6 @@ def register(app: click.Group) -> None:
         """Run a scenario; write the motion (and report). Exit code 1 when a check fails (the
         Motion-Sphere validation included), unless the scenario waives it with a reason."""
         from ..scenario import Output, run_scenario
-        from ._common import naming, refuse_existing
 
         for path in (out, report):
             refuse_existing(path, overwrite)

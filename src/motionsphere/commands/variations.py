@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from ._common import PATH
+from ._common import PATH, naming
 
 
 @click.command("variations")
@@ -51,7 +51,6 @@ def variations(
 
     from ..errors import MotionValueError
     from ..scenario.variations import generate_variations
-    from ._common import naming
 
     if serial and scheduler:
         raise MotionValueError("give --serial or --scheduler, not both")
