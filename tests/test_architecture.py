@@ -35,8 +35,6 @@ PENDING_MODULES = {
         for m in (
         )
     },
-    "editor/state.py": "#16 (editor UX): EditorState is split by concern after it lands",
-    "editor/app.py": "#16 (editor UX): ClientUI is split by concern after it lands",
     "kinematics/calibration.py": "#12's follow-up works in it",
     "sphere/validate.py": "#12's follow-up works in sphere/",
 }

@@ -30,7 +30,7 @@ from . import ops
 from .fk import frame_indices, move_root, rotate_joint, set_dofs
 from .keyframes import rekey
 from .layers import Layer, displace, edit_with_layer, layer_frame, spread_dofs
-from .params import PARAMS, REKEY_ROOT, Param
+from .params import BLEND_JOINTS, PARAMS, REKEY_ROOT, Param
 from .reach import reach_info, reach_layer
 from .repair import project_limits
 from .sources import MotionSources, sources_or_default
@@ -164,6 +164,8 @@ class Operation:
                 entry["range"] = [p.low, p.high]
             if p.choices:
                 entry["choices"] = list(p.choices)
+            if p.names:
+                entry["names"] = list(p.names)
             if name in defaults:
                 entry["default"] = defaults[name]
             params[name] = entry
@@ -496,6 +498,8 @@ _REACH_OPTIONS = ("pole", "keep_end_orientation", "soft", "weight", "tol", "prop
 _REACH_PARAMS = MappingProxyType(
     {"limits": Param("choice", "the joint limits the IK keeps the limb inside", choices=("humanoid", None))}
 )
+#: ``blend``'s mask takes segment groups too.
+_BLEND_PARAMS = MappingProxyType({"joints": BLEND_JOINTS})
 #: The parameters the layered operations hand to their FK edit (:func:`_layered`).
 _TURN, _SET = ("joint", "dof", "angle"), ("joint", "values")
 
@@ -522,7 +526,7 @@ OPERATIONS: Mapping[str, Operation] = MappingProxyType(
             Operation("resample", _resample, "timeline", "frames"),
             Operation("mirror", _mirror, "whole", "all"),
             Operation("mirror_limb", _mirror_limb, "whole", "limb"),
-            Operation("blend", _blend, "whole", "joints"),
+            Operation("blend", _blend, "whole", "joints", own_params=_BLEND_PARAMS),
             Operation("reverse", _reverse, "timeline", "frames"),
             Operation("project_limits", _project_limits, "repair", "joints"),
             Operation("fixed_feet", _fixed_feet, "mode", "step"),

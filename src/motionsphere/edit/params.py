@@ -21,11 +21,11 @@ from typing import Any
 
 from ..errors import MotionValueError
 from ..kinematics.ik import EFFECTORS
-from .keyframes import EASINGS, ROOT_INTERPOLATIONS, ROTATION_INTERPOLATIONS
+from .keyframes import EASINGS, INTERMEDIATE, ROOT_INTERPOLATIONS, ROTATION_INTERPOLATIONS
 from .layers import FALLOFFS, SCOPES
-from .ops import ALIGNMENTS, LIMBS, MIRROR_PLANES, SPEEDS
+from .ops import ALIGNMENTS, GROUPS, LIMBS, MIRROR_PLANES, SPEEDS
 
-__all__ = ["KINDS", "PARAMS", "REKEY_ROOT", "Param"]
+__all__ = ["BLEND_JOINTS", "KINDS", "PARAMS", "REKEY_ROOT", "Param"]
 
 #: The kinds of parameter, and what a value of each is.
 KINDS: Mapping[str, str] = MappingProxyType(
@@ -71,6 +71,9 @@ class Param:
         The closed range of its numbers (``None``: unbounded on that side).
     choices : tuple of str or None
         The values a ``choice`` takes (``None`` among them when the default is "none").
+    names : tuple of str
+        The names a structured parameter takes besides its other values (the segment groups of a
+        ``joints`` mask, the named counts of ``intermediate``): what a control offers as choices.
     """
 
     kind: str
@@ -79,6 +82,7 @@ class Param:
     low: float | None = None
     high: float | None = None
     choices: tuple[str | None, ...] = ()
+    names: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -150,7 +154,11 @@ PARAMS: Mapping[str, Param] = MappingProxyType(
         "tol": Param("number", "the distance under which a target counts as reached", unit="m", low=0),
         "layer": Param("json", "a displacement layer (Layer.to_dict())"),
         "key_frames": Param("frame_list", "the frames whose poses are kept"),
-        "intermediate": Param("json", "frames between keys: a count, fast/medium/slow, or one per interval"),
+        "intermediate": Param(
+            "json",
+            "frames between keys: a count, fast/medium/slow, or one per interval",
+            names=tuple(INTERMEDIATE),
+        ),
         "rotation": _choice("rotation interpolation between keys", ROTATION_INTERPOLATIONS),
         "easing": _choice("timing between keys", EASINGS),
         "start": Param("frame", "the first frame", unit="frames"),
@@ -184,3 +192,11 @@ PARAMS: Mapping[str, Param] = MappingProxyType(
 
 #: ``rekey``'s ``root``: how the pelvis is interpolated between keys (not ``displace``'s flag).
 REKEY_ROOT = _choice("pelvis interpolation between keys", ROOT_INTERPOLATIONS)
+
+#: ``blend``'s ``joints``: a mask of joints, limbs or segment groups (:data:`~.ops.GROUPS`), each
+#: with a weight or not.
+BLEND_JOINTS = Param(
+    "joints",
+    "the joints, limbs or segment groups blended (a list, or a mapping name -> weight; null: all)",
+    names=tuple(GROUPS),
+)

@@ -23,34 +23,27 @@ import numpy as np
 from ..errors import MotionError, MotionValueError
 from ..motion import Motion
 from . import ops_panel
+from .actions import ActionsPart
 from .body import BodyView, head_height
 from .camera import DEFAULT_FOV, CameraControl
+from .choices import EFFECTORS
 from .curves import frame_at
-from .gate import Gate, RefusedValue, check_pose, check_value, path_inside
+from .gate import Gate, check_value
+from .gizmos import GizmoPart
 from .keys import install_shortcuts, shortcut_rows
 from .origin import OriginPolicy, start_server
+from .overlays import OverlayPart
 from .page import PageEvent, page_script, parse_event
-from .panels import CAMERA_BUTTONS, MAX_VIOLATION_BUTTONS, PLAYBACK_SPEEDS, Panels
-from .props_view import PropsView, prop_center
-from .state import (
-    EFFECTORS,
-    MAX_UPLOAD_BYTES,
-    EditorLibrary,
-    EditorState,
-    effector_of,
-    writable_extensions,
-)
+from .panels import CAMERA_BUTTONS, PLAYBACK_SPEEDS, Panels
+from .props_view import PropsView
+from .state import MAX_UPLOAD_BYTES, EditorLibrary, EditorState, effector_of
 from .store import TabStore, default_autosave_dir
-from .views import ViewRequest, ViewsPanel
+from .views import ViewsPanel
 
 __all__ = ["ClientUI", "EditorApp", "serve"]
 
 _TAB_KEY = "motionsphere-tab"
-_SPHERE_AT = (0.0, -1.0, 1.1)
-_SPHERE_SCALE = 0.32
 _CAMERA = {"position": (3.7, -2.3, 1.6), "look_at": (0.25, -0.05, 0.95)}
-#: Size of a gizmo on screen [px] (the chest's and pelvis' a little larger).
-GIZMO_PX = 120.0
 #: Width of the control panel, docked on the right [px].
 PANEL_WIDTH = 400
 
@@ -71,37 +64,14 @@ def _set_tab_script(tab: str) -> str:
     return "try{sessionStorage.setItem('" + _TAB_KEY + "','" + tab + "');}catch(e){}"
 
 
-class _Latest:
-    """Run ``fn`` after every call, but skip calls that a newer one makes stale (drag updates)."""
+class ClientUI(GizmoPart, OverlayPart, ActionsPart):
+    """One browser tab's editor: scene nodes and panels bound to its :class:`EditorState`.
 
-    def __init__(self, fn: Callable[[], None]) -> None:
-        self._fn = fn
-        self._run = threading.Lock()
-        self._flag = threading.Lock()
-        self._dirty = False
-
-    def __call__(self) -> None:
-        with self._flag:
-            self._dirty = True
-        while True:
-            if not self._run.acquire(blocking=False):
-                return
-            try:
-                while True:
-                    with self._flag:
-                        if not self._dirty:
-                            break
-                        self._dirty = False
-                    self._fn()
-            finally:
-                self._run.release()
-            with self._flag:
-                if not self._dirty:
-                    return
-
-
-class ClientUI:
-    """One browser tab's editor: scene nodes and panels bound to its :class:`EditorState`."""
+    The gizmos and their drags are :class:`~.gizmos.GizmoPart`'s, the trail, sphere and validation
+    readout :class:`~.overlays.OverlayPart`'s, the Keys, Props and File actions
+    :class:`~.actions.ActionsPart`'s; this class builds the scene and the panels, wires the
+    controls, and holds the timeline (frame, playback), selection and mode.
+    """
 
     def __init__(self, app: EditorApp, client: Any, tab: str, state: EditorState) -> None:
         self.app = app
@@ -325,278 +295,6 @@ class ClientUI:
 
     # --- scene --------------------------------------------------------------------------------------------
 
-    def rebuild_gizmos(self) -> None:
-        """The mode's gizmos, drawn at a fixed size on screen: IK: a hand, a foot, the chest (turn)
-        or the pelvis (move, turn), only the one of the selected segment; FK: the selected joint."""
-        for g in self.gizmos.values():
-            g.remove()
-        self.gizmos.clear()
-        scene = self.client.scene
-        s = self.state
-        if s.mode == "ik":
-            for eff in EFFECTORS:
-                self.gizmos[eff] = scene.add_transform_controls(
-                    f"/gizmo/{eff}", scale=GIZMO_PX, fixed=True, disable_rotations=True, depth_test=False,
-                    line_width=3.0, visible=False,
-                )  # fmt: skip
-            self.gizmos["chest"] = scene.add_transform_controls(
-                "/gizmo/chest", scale=GIZMO_PX * 1.2, fixed=True, disable_axes=True, disable_sliders=True,
-                depth_test=False, line_width=3.0, visible=False,
-            )  # fmt: skip
-            self.gizmos["pelvis"] = scene.add_transform_controls(
-                "/gizmo/pelvis", scale=GIZMO_PX * 1.3, fixed=True, disable_sliders=True, depth_test=False,
-                line_width=3.0, visible=False,
-            )  # fmt: skip
-        else:
-            self.gizmos["fk"] = scene.add_transform_controls(
-                "/gizmo/fk", scale=GIZMO_PX * 1.2, fixed=True, disable_axes=True, disable_sliders=True,
-                depth_test=False, line_width=3.0,
-            )  # fmt: skip
-        for name, g in self.gizmos.items():
-            g.on_update(self._gizmo_handler(name))
-        self.place_gizmos()
-
-    @property
-    def active_gizmo(self) -> str | None:
-        """The gizmo shown: the selected segment's IK handle, or the FK gizmo."""
-        if self.state.mode != "ik":
-            return "fk"
-        return effector_of(self.state.selected)
-
-    def place_gizmos(self, skip: str | None = None) -> None:
-        s = self.state
-        m = s.motion
-        f = s.frame
-        gp, gr = m.global_positions[f], m.global_rotations[f]
-        idx = m.skeleton.index
-        shown = self.active_gizmo
-        for name, g in self.gizmos.items():
-            visible = name == shown
-            if g.visible != visible:
-                g.visible = visible
-            if name == skip or not visible:
-                continue
-            if name in EFFECTORS:
-                g.position = tuple(float(x) for x in gp[idx(name)])
-            elif name == "fk":
-                g.position = tuple(float(x) for x in gp[idx(s.selected)])
-                g.wxyz = tuple(float(x) for x in gr[idx(s.selected)])
-            else:
-                g.position = tuple(float(x) for x in gp[idx(name)])
-                g.wxyz = tuple(float(x) for x in gr[idx(name)])
-        if skip is None:
-            self._show_target()
-
-    def _gizmo_handler(self, name: str) -> Callable[[Any], None]:
-        latest = _Latest(lambda: self._gizmo_step(name, "update"))
-
-        def handler(event: Any) -> None:
-            t0 = time.perf_counter()
-            if event.phase == "start":
-                with self.state.lock:
-                    self._end_gesture()
-                    self.state.commit()
-                    self._drag = {"name": name, "token": self._drag["token"] + 1}
-                return
-            if event.phase == "update":
-                if self._drag["name"] != name:
-                    return
-                self._drag["t0"] = t0
-                latest()
-                return
-            with self.state.lock:  # end: record the gesture (unless a pose of it was refused)
-                refused = self._drag.get("refused", False)
-                self._drag = {"name": None, "token": self._drag["token"] + 1}
-                if not refused:
-                    self._gizmo_step(name, "end")
-
-        return self._guarded(handler)
-
-    def _gizmo_step(self, name: str, phase: str) -> None:
-        """Apply gizmo ``name``'s pose: previewed while dragging, recorded at the end."""
-        g = self.gizmos.get(name)
-        if g is None:
-            return
-        s = self.state
-        preview = phase != "end"
-        with s.lock:
-            if preview and self._drag["name"] != name:
-                return  # the drag ended meanwhile: its end was recorded
-            t0 = self._drag.get("t0", time.perf_counter())
-            try:
-                pos, wxyz = check_pose(g.position, g.wxyz, f"the {name} gizmo")
-            except RefusedValue:
-                self._drag["refused"] = True  # the whole gesture is void: its end records nothing
-                s.cancel()  # drop the drag's preview, put the gizmos back where the body is
-                self.body.pose(s.motion, s.frame)
-                self.place_gizmos()
-                raise
-            if name in EFFECTORS:
-                s.reach(name, pos, preview=preview)
-            elif name == "pelvis":
-                s.move_pelvis(pos, wxyz, preview=preview)
-            elif name == "chest":
-                s.rotate_to(wxyz, joint="chest", preview=preview)
-            else:
-                s.rotate_to(wxyz, preview=preview)
-            if preview:
-                self.body.pose(s.motion, s.frame)
-                self.timings.append((t0, time.perf_counter()))
-                self._reach_hint(name)
-            else:
-                self.refresh(full=True)
-                if name in EFFECTORS:
-                    self._reach_hint(name)
-
-    def _reach_hint(self, name: str) -> None:
-        """A red line from the hand/foot to a target it could not reach, and a label beside the
-        hand or foot (not on the gizmo, which is at the target)."""
-        r = self.state.last_reach
-        for h in self._labels.values():
-            h.remove()
-        self._labels.clear()
-        text = ""
-        if r is not None and name == r.effector and not r.reached and name in self.gizmos:
-            m = self.state.motion
-            at = m.global_positions[self.state.frame, m.skeleton.index(name)]
-            target = np.asarray(r.target)
-            scene = self.client.scene
-            self._labels["line"] = scene.add_line_segments(
-                "/hint/line",
-                np.stack((at, target))[None].astype(np.float32),
-                (230, 40, 40),
-                thickness=3.0,
-                thickness_units="screen",
-            )
-            away = at - target
-            away[2] = 0.0
-            n = float(np.linalg.norm(away))
-            side = away / n * 0.12 if n > 1e-6 else np.zeros(3)
-            self._labels["label"] = scene.add_label(
-                "/hint/label",
-                f"not reached ({100 * r.distance:.1f} cm)",
-                position=tuple(float(x) for x in at + side + [0.0, 0.0, 0.1]),
-                anchor="bottom-center",
-            )
-            why = r.why or "the closest valid pose"
-            text = f"**not reached**: {name} stopped {100 * r.distance:.1f} cm short — {why}"
-        elif r is not None and name == r.effector:
-            text = f"{name}: reached"
-        self.panels.reach_readout.content = text
-
-    def _show_target(self) -> None:
-        m, s = self.state.motion, self.state
-        eff = self.panels.effector.value
-        self.panels.target.value = tuple(
-            round(float(x), 3) for x in m.global_positions[s.frame, m.skeleton.index(eff)]
-        )
-
-    def draw_trail(self) -> None:
-        """The selected hand's, foot's or segment's path over ± ``trail_frames`` frames (past blue,
-        ahead orange, a dot every 5 frames)."""
-        s = self.state
-        if self._trail is not None:
-            for h in self._trail:
-                h.remove()
-            self._trail = None
-        if not s.trail:
-            return
-        m = s.motion
-        joint = effector_of(s.selected) if s.mode == "ik" else s.selected
-        j = m.skeleton.index(joint if joint in m.skeleton.names else s.selected)
-        a, b = max(0, s.frame - s.trail_frames), min(m.num_frames - 1, s.frame + s.trail_frames)
-        if b <= a:
-            return
-        pts = np.asarray(m.global_positions[a : b + 1, j], dtype=np.float32)
-        t = (np.arange(a, b + 1) - s.frame) / max(s.trail_frames, 1)
-        rgb = np.where(
-            (t < 0)[:, None], [[40, 110, 230]], [[240, 130, 20]]
-        ) * (1 - 0.65 * np.abs(t))[:, None] + 255 * 0.65 * np.abs(t)[:, None]
-        colours = np.stack((rgb[:-1], rgb[1:]), axis=1).astype(np.uint8)
-        scene = self.client.scene
-        line = scene.add_line_segments(
-            "/trail/line",
-            np.stack((pts[:-1], pts[1:]), axis=1),
-            colours,
-            thickness=3.0,
-            thickness_units="screen",
-        )
-        dots = np.flatnonzero((np.arange(a, b + 1) - s.frame) % 5 == 0)
-        cloud = scene.add_point_cloud(
-            "/trail/dots", pts[dots], rgb[dots].astype(np.uint8), point_size=0.018, point_shape="circle"
-        )
-        self._trail = (line, cloud)
-
-    def draw_sphere(self, force: bool = False) -> None:
-        """The selected bone's Motion-Sphere: the picture of the views panel (always) and the sphere
-        beside the body in the 3D view (when asked for), with the before-edit motion."""
-        s = self.state
-        p = self.panels
-        m = s.session.motion
-        compare = s.session.base if p.sphere_compare.value and s.session.can_undo else None
-        self.views.update(
-            ViewRequest(m, compare, s.selected, min(s.frame, m.num_frames - 1), tuple(s.keys), s.model,
-                        s.sphere_views)  # fmt: skip
-        )
-        if not s.sphere_3d:
-            if self.sphere is not None:
-                self.sphere.remove()
-                self.sphere = None
-        else:
-            from ..sphere.render_viser import SphereView
-            from ..sphere.scene import bone_scene
-
-            key = (id(m), s.selected, id(compare), id(s.model))
-            if self.sphere is None:
-                self.sphere = SphereView(
-                    self.client.scene, "/sphere", position=_SPHERE_AT, scale=_SPHERE_SCALE, subdivisions=4
-                )
-                force = True
-            if force or key != self._sphere_key:
-                scene = bone_scene(m, s.selected, compare=compare, names=("now", "before edits"))
-                self.sphere.show(scene, current_frame=min(s.frame, m.num_frames - 1))
-                self._sphere_key = key
-            else:
-                self.sphere.set_frame(min(s.frame, m.num_frames - 1))
-        p.sphere_readout.content = (
-            f"**Motion-Sphere of {s.selected}** (the panel on the left): light = allowed (KCA), dark = "
-            "forbidden (KUA); red = now, beads coloured by twist, blue = before the edits, white ring = "
-            "this frame"
-        )
-
-    def draw_validation(self) -> None:
-        report = self.state.validation()
-        p = self.panels
-        lines = [f"**Validation: {'OK' if report.ok else 'problems found'}**"]
-        self._violation_frames = []
-        items: list[tuple[str, int]] = []
-        for bone, r in report.bones.items():
-            for run in r.runs:
-                items.append(
-                    (
-                        f"{bone}: frames {run[0]}–{run[1] - 1} outside its area ({r.max_excursion_deg:.0f}°)",
-                        run[0],
-                    )
-                )
-            for run in r.twist_runs:
-                items.append((f"{bone}: twist frames {run[0]}–{run[1] - 1}", run[0]))  # runs are half-open
-            for run in r.jump_runs:  # a flipped sensor: the orientation jumps in and out
-                items.append((f"{bone}: flipped frames {run[0]}–{run[1] - 1}", run[0]))
-        failed = report.failed_checks
-        if failed:
-            lines.append("position checks failing: " + ", ".join(failed))
-        if not items:
-            lines.append("no bone leaves its allowed area")
-        else:
-            lines.append(f"{len(items)} violation(s); click one to jump to it")
-        p.validation.content = "  \n".join(lines)
-        for k, b in enumerate(p.violations):
-            if k < len(items) and k < MAX_VIOLATION_BUTTONS:
-                b.label, b.visible = items[k][0], True
-                self._violation_frames.append(items[k][1])
-            else:
-                b.visible = False
-
     def refresh(self, *, full: bool = False, keep_hint: bool = False) -> None:
         """Draw the current frame (and, with ``full``, everything that depends on the motion)."""
         s = self.state
@@ -793,163 +491,11 @@ class ClientUI:
             self._sphere_key = None
             self.refresh(full=True)
 
-    def replace_motion(self, what: str, fn: Callable[[], Any]) -> None:
-        """Replace the tab's motion with ``fn()`` (a load), asking first when there is unsaved
-        work; then clear what belonged to the old motion and frame the new one."""
-        s = self.state
-        with s.lock:
-            self._end_gesture()
-            if s.unsaved:
-                self.ask_to_replace(what, fn)
-                return
-        self._replace_now(fn)
-
-    def _replace_now(self, fn: Callable[[], Any]) -> None:
-        with self.state.lock:
-            fn()
-            self._sphere_key = None
-            self.panels.export_readout.content = ""
-            self.panels.reach_readout.content = ""
-            self.refresh(full=True)
-            self.camera.frame("3/4")
-
-    def ask_to_replace(self, what: str, fn: Callable[[], Any]) -> None:
-        """The dialog: replace the unsaved work, or keep editing it."""
-        gui = self.client.gui
-        if self._confirm is not None:
-            self._confirm.close()
-        steps = len(self.state.history.done)
-        with gui.add_modal("Replace unsaved work?") as modal:
-            gui.add_markdown(
-                f"This tab has unsaved changes ({steps} step(s) in its history). To {what}, they will be "
-                "dropped: export or save them first (**File** tab) to keep them."
-            )
-            replace_button = gui.add_button("Replace the motion", color="red")
-            keep_button = gui.add_button("Keep editing")
-        self._confirm = modal
-
-        def replace(event: Any) -> None:
-            self._close_confirm()
-            self._replace_now(fn)
-
-        def keep(event: Any) -> None:
-            self._close_confirm()
-            self.state.message = "kept the unsaved work; nothing loaded"
-            self.panels.status.content = self.status_text()
-
-        self._on(replace_button, replace, "click")
-        self._on(keep_button, keep, "click")
-
-    def _close_confirm(self) -> None:
-        if self._confirm is not None:
-            self._confirm.close()
-            self._confirm = None
-
     def undo(self) -> None:
         self._edited(self.state.undo)
 
     def redo(self) -> None:
         self._edited(self.state.redo)
-
-    def _keys(self, fn: Callable[[], Any]) -> None:
-        with self.state.lock:
-            self._end_gesture()
-            fn()
-            self.panels.sync_keys(self.state)
-            self.draw_sphere()
-            self.panels.status.content = self.status_text()
-
-    def set_key(self) -> None:
-        """A key at the current frame (K)."""
-        self._keys(lambda: self.state.capture_key())
-
-    def remove_key(self) -> None:
-        """Remove the key at the current frame (Delete)."""
-        s = self.state
-        if s.frame not in s.keys:
-            raise MotionValueError(f"no key at frame {s.frame} to remove (keys: {s.keys or 'none'})")
-        self._keys(lambda: s.delete_key(s.frame))
-
-    def _key_action(self, event: Any) -> None:
-        v = self.panels.key.value
-        if not v.isdigit():
-            raise MotionValueError("no key selected: capture one first")
-        if event.target.value == "Go to":
-            self.goto(int(v))
-        else:
-            self._keys(lambda: self.state.delete_key(int(v)))
-
-    def _interval_speed(self, event: Any) -> None:
-        v = self.panels.interval.value
-        if ":" not in v:
-            raise MotionValueError("no key interval: capture at least two keys")
-        self._keys(lambda: self.state.set_speed(int(v.split(":")[0]), event.target.value))
-
-    def _props(self, fn: Callable[[], Any]) -> None:
-        with self.state.lock:
-            self._end_gesture()
-            out = fn()
-            self.refresh(full=True)
-            if out is not None and hasattr(out, "id"):
-                self.panels.prop.value = out.id
-                self._show_prop()
-
-    def _show_prop(self) -> None:
-        """The selected prop's size and position in its boxes."""
-        pid = self.panels.prop.value
-        for p in self.state.props:
-            if p.id == pid:
-                size = max(p.half_extents) if p.kind == "box" else p.radius  # type: ignore[union-attr]
-                self.panels.prop_size.value = round(float(size), 3)
-                self.panels.prop_position.value = tuple(round(float(x), 3) for x in prop_center(p))
-
-    def _prop_typed(self, position: Any) -> None:
-        pid = self.panels.prop.value
-        if pid not in {p.id for p in self.state.props}:
-            raise MotionValueError("no prop to move: add one first")
-        self._props(lambda: self.state.move_prop(pid, np.asarray(position, dtype=float)))
-
-    def on_prop_move(self, prop_id: str, position: np.ndarray, phase: str) -> None:
-        position, _ = check_pose(position, (1.0, 0.0, 0.0, 0.0), f"prop {prop_id}")
-        s = self.state
-        with s.lock:
-            if phase == "end":
-                self._props(lambda: s.move_prop(prop_id, position))
-            elif phase == "update":
-                self.props.sync(s.props, s.touching(moved={prop_id: position}))
-
-    def _violation_clicked(self, k: int) -> Callable[[Any], None]:
-        def fn(event: Any) -> None:
-            if k < len(self._violation_frames):
-                self.goto(self._violation_frames[k])
-
-        return fn
-
-    def _uploaded(self, event: Any) -> None:
-        f = event.target.value
-        name, content = f.name, f.content
-        self.panels.export_readout.content = f"reading {name}…"
-        self.replace_motion(f"load {Path(name).name}", lambda: self.state.load_upload(name, content))
-
-    def _export(self, event: Any) -> None:
-        p, s = self.panels, self.state
-        self._end_gesture()
-        ext = p.export_format.value
-        if ext not in writable_extensions():  # the gate allows only the dropdown's choices; still
-            raise MotionValueError(f"{ext[:20]!r} is not a format the editor writes")
-        if event.target.value == "Download":
-            name, data = s.export_bytes(ext)
-            self.client.send_file_download(name, data, save_immediately=True)
-            p.export_readout.content = f"downloading {name} ({len(data) / 1e3:.0f} kB)"
-            self.panels.status.content = self.status_text()
-            return
-        stem = Path(str(p.export_name.value)).name.strip() or "edited"
-        stem = stem[: -len(ext)] if stem.lower().endswith(ext) else stem
-        path = path_inside(self.app.export_dir, f"{stem}{ext}")
-        written = s.export(path, overwrite=bool(p.export_overwrite.value))
-        p.export_readout.content = f"saved **{written}**"
-        s.message = f"exported {written.name}"
-        self.panels.status.content = self.status_text()
 
     def close(self) -> None:
         self.views.remove()

@@ -19,8 +19,11 @@ client's GUI messages and lets a message through only when :func:`check_value` a
   its received bytes are counted: one byte beyond what it declared drops the transfer.
 
 A refused value never reaches the control or the editor state: the control is set back to the
-server's value in the page and the error is shown. :func:`path_inside` is the same care for what
-the editor writes: the final path, resolved, must be inside the output folder.
+server's value in the page and the error is shown. What a control's value becomes is checked once
+more where it meets an operation: :func:`check_operation` holds every value the editor hands to a
+registered operation to that operation's declared parameters (choices, ranges). :func:`path_inside`
+is the same care for what the editor writes: the final path, resolved, must be inside the output
+folder.
 """
 
 from __future__ import annotations
@@ -28,7 +31,7 @@ from __future__ import annotations
 import functools
 import math
 import unicodedata
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -40,6 +43,7 @@ __all__ = [
     "MAX_UPLOADS",
     "Gate",
     "RefusedValue",
+    "check_operation",
     "check_pose",
     "check_value",
     "path_inside",
@@ -150,6 +154,28 @@ def check_value(handle: Any, updates: Any) -> Any:
             raise RefusedValue(f"{what}: the values must be in increasing order")
         return out
     raise RefusedValue(f"{what}: this control takes no value from the page")
+
+
+def check_operation(name: str, params: Mapping[str, Any]) -> Any:
+    """The registered operation ``name`` (:func:`motionsphere.edit.operations.operation_named`),
+    once every value of ``params`` passes its declared parameter's check (:meth:`Param.check
+    <motionsphere.edit.params.Param.check>`: a choice among the declared choices, a number finite and
+    in its declared range, a flag a bool); :class:`RefusedValue` naming the operation and the
+    parameter otherwise. Names it does not declare are left to the operation, which refuses them.
+    """
+    from ..edit.operations import operation_named
+
+    op = operation_named(name)
+    declared = op.declared()
+    for key, value in params.items():
+        if key in declared:
+            try:
+                declared[key].check(value, f"{name}: {key}")
+            except RefusedValue:
+                raise
+            except MotionValueError as e:
+                raise RefusedValue(str(e)) from None
+    return op
 
 
 class Gate:

@@ -13,8 +13,9 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 from ..errors import MotionValueError
+from .choices import BLEND_MASKS, LIMBS, RESAMPLE_SPEEDS
 from .gate import path_inside
-from .state import BLEND_MASKS, LIMBS, RESAMPLE_SPEEDS, EditorState
+from .state import EditorState
 
 if TYPE_CHECKING:
     from .app import ClientUI

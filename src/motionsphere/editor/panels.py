@@ -14,21 +14,13 @@ from typing import Any
 
 import numpy as np
 
-from ..edit.layers import FALLOFFS
 from ..humanoid import VARIANTS
 from .camera import PRESETS
+from .choices import EFFECTORS, FALLOFFS, FOOT_MODES, KEY_SPEEDS, SCOPES
 from .gate import MAX_DRAG_M
 from .ops_panel import OpsPanel, SavePanel
 from .page import CHANNEL_LABEL
-from .state import (
-    EFFECTORS,
-    MAX_NEW_FRAMES,
-    MAX_TRAIL_FRAMES,
-    SCOPES,
-    SPEEDS,
-    EditorState,
-    writable_extensions,
-)
+from .state import MAX_NEW_FRAMES, MAX_TRAIL_FRAMES, EditorState, writable_extensions
 from .views import SPHERE_VIEWS
 
 __all__ = ["CAMERA_BUTTONS", "MAX_VIOLATION_BUTTONS", "PLAYBACK_SPEEDS", "Panels"]
@@ -78,7 +70,7 @@ class Panels:
             self.falloff = gui.add_dropdown("Falloff", tuple(FALLOFFS), initial_value=state.falloff)
             self.feet = gui.add_dropdown(
                 "Feet",
-                ("fixed", "free"),
+                FOOT_MODES,
                 initial_value=state.foot_mode,
                 hint="fixed: a pelvis move keeps the feet planted",
             )
@@ -111,7 +103,7 @@ class Panels:
             self.key = gui.add_dropdown("Key", ("(none)",))
             self.key_actions = gui.add_button_group("Key actions", ("Go to", "Delete"))
             self.interval = gui.add_dropdown("Interval", ("(none)",))
-            self.interval_speed = gui.add_dropdown("Interval speed", SPEEDS, initial_value="keep")
+            self.interval_speed = gui.add_dropdown("Interval speed", KEY_SPEEDS, initial_value="keep")
             self.rebuild = gui.add_button("Rebuild by SLERP")
             self.scratch_frames = gui.add_number("New motion frames", 61, min=2, max=MAX_NEW_FRAMES, step=1)
             self.scratch = gui.add_button("New from attention pose")
