@@ -12,6 +12,7 @@ its parameters' entries in :data:`PARAMS` when it brings new ones).
 
 from __future__ import annotations
 
+import functools
 import inspect
 import re
 from collections.abc import Callable, Mapping
@@ -214,35 +215,44 @@ def _move_root(motion, *, delta, frames=None, model=None):
     return move_root(motion, delta, frames=frames), None
 
 
-def _displace(
-    motion,
-    *,
-    frame,
-    rotations,
-    root_position=None,
-    scope="frame",
-    keys=None,
-    window=None,
-    falloff="smooth",
-    root=True,
-    limits=None,
-    model=None,
-):
+#: The parameters of an operation made at one frame and spread over a scope (:mod:`.layers`), with
+#: their defaults: declared once, for every operation :func:`_over_a_scope` makes.
+_SCOPE_PARAMS = (("scope", "range"), ("keys", None), ("window", None), ("falloff", "smooth"))
+
+
+def _over_a_scope(scope: str = "range") -> Callable[[Callable[..., Any]], Callable[..., Any]]:
+    """A decorator: ``fn(motion, *, ..., spread, ...)`` as an operation that takes the scope
+    parameters of :data:`_SCOPE_PARAMS` (``scope``, ``keys``, ``window``, ``falloff``; ``scope``
+    defaulting to ``scope``) where ``fn`` takes ``spread``, and hands them to it as that one
+    mapping (what :mod:`.layers` takes as keywords).
+
+    The operation's signature (what the registry reads: its parameters, defaults, order) is
+    ``fn``'s with ``spread`` replaced by the four.
+    """
+    defaults = {**dict(_SCOPE_PARAMS), "scope": scope}
+    kw = inspect.Parameter.KEYWORD_ONLY
+    four = [inspect.Parameter(n, kw, default=d) for n, d in defaults.items()]
+
+    def decorate(fn: Callable[..., Any]) -> Callable[..., Any]:
+        sig = inspect.signature(fn)
+        params = [q for p in sig.parameters.values() for q in (four if p.name == "spread" else [p])]
+
+        @functools.wraps(fn)
+        def op(motion: Motion, **kwargs: Any) -> Any:
+            spread = {n: kwargs.pop(n, d) for n, d in defaults.items()}
+            return fn(motion, spread=spread, **kwargs)
+
+        op.__signature__ = sig.replace(parameters=params)  # type: ignore[attr-defined]
+        return op
+
+    return decorate
+
+
+@_over_a_scope("frame")
+def _displace(motion, *, frame, rotations, root_position=None, spread, root=True, limits=None, model=None):
     """Take a pose (J×4 local rotations) at a frame and spread it (:func:`.layers.displace`)."""
-    out = displace(
-        motion,
-        frame,
-        rotations,
-        root_position=root_position,
-        scope=scope,
-        keys=keys,
-        window=window,
-        falloff=falloff,
-        root=root,
-        limits=limits,
-        model=model,
-    )
-    return out, None
+    kw = {"root_position": root_position, "root": root, "limits": limits, "model": model}
+    return displace(motion, frame, rotations, **kw, **spread), None
 
 
 def _layered(pose_edit: Callable[..., Any], doc: str) -> Callable[..., Any]:
@@ -253,37 +263,25 @@ def _layered(pose_edit: Callable[..., Any], doc: str) -> Callable[..., Any]:
     (world-axis turns) is spread as a displacement layer of that one joint.
     """
 
-    def op(
-        motion,
-        *,
-        frame,
-        scope="range",
-        keys=None,
-        window=None,
-        falloff="smooth",
-        limits="humanoid",
-        degrees=False,
-        model=None,
-        **params,
-    ):
+    def op(motion, *, frame, spread, limits="humanoid", degrees=False, model=None, **params):
         def edit(one: Motion):
             return pose_edit(one, **params, limits=limits, degrees=degrees, model=model, return_info=True)
 
         if "joint" not in params:
             raise MotionValueError(f"operation: missing parameter 'joint' of {pose_edit.__name__}")
         joint = params["joint"]
-        spread = {"scope": scope, "keys": keys, "window": window, "falloff": falloff, "model": model}
         if humanoid_of(motion, model).joints[motion.skeleton.index(joint)].free:
             return edit_with_layer(
-                motion, frame, edit, joints=[joint], limits=limits, return_info=True, **spread
+                motion, frame, edit, joints=[joint], limits=limits, return_info=True, model=model, **spread
             )
-        f = layer_frame(motion, frame, scope=scope, keys=keys, window=window, falloff=falloff)
+        f = layer_frame(motion, frame, **spread)
         _, info = edit(motion[f])
         changes = dict(zip(info.dofs, info.applied[0].tolist(), strict=True))
-        return spread_dofs(motion, f, joint, changes, limits=limits, **spread), info
+        return spread_dofs(motion, f, joint, changes, limits=limits, model=model, **spread), info
 
     op.__doc__ = doc
-    return op
+    op.__name__ = op.__qualname__ = f"_{pose_edit.__name__}_layer"
+    return _over_a_scope()(op)
 
 
 _rotate_joint_layer = _layered(
@@ -318,20 +316,8 @@ def _reach(motion, *, effector, targets, frames=None, limits="humanoid", model=N
     return out, info
 
 
-def _reach_layer(
-    motion,
-    *,
-    frame,
-    effector,
-    target,
-    scope="range",
-    keys=None,
-    window=None,
-    falloff="smooth",
-    limits="humanoid",
-    model=None,
-    **options,
-):
+@_over_a_scope()
+def _reach_layer(motion, *, frame, effector, target, spread, limits="humanoid", model=None, **options):
     """Reach a target [m] at one frame by IK and spread the change over a scope
     (:func:`~motionsphere.edit.reach.reach_layer`).
 
@@ -346,10 +332,7 @@ def _reach_layer(
     _check_params(reach, motion, effector, target, **_without_props(kw))
     kw.pop("model", None)
     props = kw.pop("props", ())
-    return reach_layer(
-        motion, frame, effector, target, scope=scope, keys=keys, window=window, falloff=falloff, props=props,
-        model=model, **kw,
-    )  # fmt: skip
+    return reach_layer(motion, frame, effector, target, **spread, props=props, model=model, **kw)
 
 
 def _layer(motion, *, layer, limits=None, model=None):
