@@ -640,28 +640,11 @@ class EditorApp:
         self.server.stop()
 
 
-def serve(
-    motion: Motion | None = None,
-    *,
-    source: str | None = None,
-    host: str = "127.0.0.1",
-    port: int = 8080,
-    autosave_dir: str | Path | None | bool = None,
-    export_dir: str | Path | None = None,
-    library: Any = None,
-    allow_origins: tuple[str, ...] | list[str] = (),
-) -> None:
-    """Run the editor until interrupted (Ctrl-C)."""
-    app = EditorApp(
-        motion,
-        source=source,
-        host=host,
-        port=port,
-        autosave_dir=autosave_dir,
-        export_dir=export_dir,
-        library=library,
-        allow_origins=allow_origins,
-    )
+def serve(motion: Motion | None = None, **options: Any) -> None:
+    """Run the editor until interrupted (Ctrl-C); ``options`` are :class:`EditorApp`'s (``source``,
+    ``host``, ``port``, ``autosave_dir``, ``export_dir``, ``library``, ``allow_origins``)."""
+    app = EditorApp(motion, **options)
+    host, allow_origins = options.get("host", "127.0.0.1"), options.get("allow_origins", ())
     print(f"motionsphere editor: http://{host}:{app.port}  (Ctrl-C to stop)", flush=True)
     if host.strip("[]") in ("", "0.0.0.0", "::") and not allow_origins:
         print(
