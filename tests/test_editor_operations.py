@@ -39,7 +39,8 @@ def state(hook, tmp_path) -> EditorState:
 
 def test_every_dropdown_offers_exactly_what_the_registry_declares():
     for op in ("reach_layer", "set_dofs_layer", "rotate_joint_layer", "displace"):
-        assert set(choices.SCOPES.values()) == set(layers.SCOPES) == set(operation_named(op).param("scope").choices)
+        scopes = operation_named(op).param("scope").choices
+        assert set(choices.SCOPES.values()) == set(layers.SCOPES) == set(scopes)
         assert choices.FALLOFFS == tuple(layers.FALLOFFS) == operation_named(op).param("falloff").choices
     assert choices.EFFECTORS == tuple(EFFECTORS)
     assert choices.LIMBS == tuple(ops.LIMBS)
@@ -58,7 +59,8 @@ def test_the_editor_keeps_no_copies_of_the_registrys_choices():
 def test_the_registry_declares_the_names_a_structured_parameter_takes():
     blend = operation_named("blend").describe()["params"]["joints"]
     assert blend["names"] == list(ops.GROUPS)
-    assert operation_named("rekey").describe()["params"]["intermediate"]["names"] == list(keyframes.INTERMEDIATE)
+    rekey = operation_named("rekey").describe()["params"]["intermediate"]
+    assert rekey["names"] == list(keyframes.INTERMEDIATE)
     assert "names" not in operation_named("project_limits").describe()["params"]["joints"]  # no groups there
 
 
