@@ -107,6 +107,30 @@ def test_fixed_feet_keep_the_feet_when_the_pelvis_drops(state, hook):
     np.testing.assert_allclose(drop, 0.08, atol=1e-9)
 
 
+@pytest.mark.parametrize("how", ["gizmo", "slider"])
+def test_fixed_feet_stay_planted_on_every_frame_the_pelvis_edit_spreads_over(state, hook, how, tmp_path):
+    """The window scope spreads a pelvis edit over ±15 frames: the feet stay where they were on each
+    of them (not only at the edited frame), and the step replays as a scenario."""
+    feet = [10, 13]
+    if how == "gizmo":
+        state.move_pelvis(hook.root_positions[38] + [0.03, 0.0, -0.08])
+    else:
+        state.selected = "pelvis"
+        now = state.dof_values()
+        state.set_dofs({"yaw": now["yaw"] + 12.0, "pitch": now["pitch"] + 6.0})
+    m = state.motion
+    moved = m.root_positions if how == "gizmo" else m.local_rotations[:, 0]
+    assert not np.array_equal(moved, hook.root_positions if how == "gizmo" else hook.local_rotations[:, 0])
+    slide = np.linalg.norm(m.global_positions[:, feet] - hook.global_positions[:, feet], axis=-1)
+    # the legs' limits leave a turned pelvis's feet about a millimetre off, at the edited frame too
+    # (the two-bone pin's closest valid pose); pinning that frame alone left 2-3 cm on the others
+    assert slide.max() < 2e-3, f"feet slid {slide.max() * 100:.1f} cm, {slide[38].max() * 100:.2f} at the edit"
+    assert state.session.history[-1]["op"] == "fixed_feet"
+    path = state.save_scenario(tmp_path / "feet.yaml")
+    replayed = ms.run_scenario(path, validate=False).motion
+    np.testing.assert_allclose(replayed.global_positions, m.global_positions, atol=1e-9, rtol=0)
+
+
 def test_chest_bend_carries_the_arms(state, hook):
     state.selected = "chest"
     state.set_dofs({"flexion": 40.0})

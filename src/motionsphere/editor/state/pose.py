@@ -87,18 +87,13 @@ class PosePart:
         """Set DoF values [deg] of the selected joint at the current frame, spread over the scope.
 
         The joint limits stop it; ``last_info`` (an ``EditInfo``) tells where. In fixed-foot mode a
-        pelvis edit keeps the feet where they were.
+        pelvis edit keeps the feet where they were, on every frame of the scope (a ``fixed_feet``
+        step).
         """
         j = joint or self.selected
         with self.lock:
-            if self.model.joint(j).free and self.foot_mode == "fixed":
-                from ...edit.fk import set_dofs
-
-                one = self.session.motion[self.frame]
-                edited = set_dofs(one, j, dict(values_deg), degrees=True, model=self.model)
-                return self._pose_edit(self._pin_feet(edited, one), preview)
             params = {"joint": j, "values": dict(values_deg), "degrees": True, **self.scope_params()}
-            return self._run("set_dofs_layer", params, preview)
+            return self._run(*self._feet("set_dofs_layer", params, self.model.joint(j).free), preview)
 
     def rotate_to(self, world_wxyz: ArrayLike, *, joint: str | None = None, preview: bool = False):
         """Turn the joint so that its segment takes the world orientation ``world_wxyz`` (a gizmo),
@@ -154,7 +149,8 @@ class PosePart:
     ) -> Motion:
         """Move (and turn) the pelvis at the current frame; fixed-foot mode keeps the feet planted.
 
-        Recorded as one ``displace`` step (the edited pose spread over the scope).
+        Recorded as one ``displace`` step (the edited pose spread over the scope), in fixed-foot mode
+        run by ``fixed_feet``: the feet stay where they were on every frame the pelvis moved.
         """
         p = np.asarray(position, dtype=np.float64)
         if p.shape != (3,) or not np.isfinite(p).all():
@@ -165,21 +161,17 @@ class PosePart:
             if wxyz is not None:
                 q = np.asarray(wxyz, dtype=np.float64)
                 rot[0, 0] = q / np.linalg.norm(q)
-            edited = one.replace(root_positions=p[None], local_rotations=rot)
-            if self.foot_mode == "fixed":
-                edited = self._pin_feet(edited, one)
-            return self._pose_edit(edited, preview)
+            edited = one.replace(root_positions=p[None], local_rotations=rot)  # checked as a pose
+            params = {
+                "rotations": np.asarray(edited.local_rotations[0]).tolist(),
+                "root_position": np.asarray(edited.root_positions[0]).tolist(),
+                **self.scope_params(),
+            }
+            return self._run(*self._feet("displace", params, True), preview)
 
-    def _pin_feet(self, edited: Motion, reference: Motion) -> Motion:
-        from ...kinematics.ik import fixed_feet
-
-        pinned, _ = fixed_feet(edited, reference, model=self.model)
-        return pinned
-
-    def _pose_edit(self, one: Motion, preview: bool) -> Motion:
-        params = {
-            "rotations": np.asarray(one.local_rotations[0]).tolist(),
-            "root_position": np.asarray(one.root_positions[0]).tolist(),
-            **self.scope_params(),
-        }
-        return self._run("displace", params, preview)
+    def _feet(self, op: str, params: dict[str, Any], moves_feet: bool) -> tuple[str, dict[str, Any]]:
+        """``(op, params)``, or in fixed-foot mode for an edit that ``moves_feet`` (the pelvis) the
+        registry's ``fixed_feet`` step running it: afterwards both feet are pinned where they were."""
+        if moves_feet and self.foot_mode == "fixed":
+            return "fixed_feet", {"step": {"op": op, "params": params}}
+        return op, params
