@@ -124,7 +124,7 @@ def test_fixed_feet_stay_planted_on_every_frame_the_pelvis_edit_spreads_over(sta
     slide = np.linalg.norm(m.global_positions[:, feet] - hook.global_positions[:, feet], axis=-1)
     # the legs' limits leave a turned pelvis's feet about a millimetre off, at the edited frame too
     # (the two-bone pin's closest valid pose); pinning that frame alone left 2-3 cm on the others
-    assert slide.max() < 2e-3, f"feet slid {slide.max() * 100:.1f} cm, {slide[38].max() * 100:.2f} at the edit"
+    assert slide.max() < 2e-3, f"slid {slide.max() * 100:.1f} cm, {slide[38].max() * 100:.2f} at the edit"
     assert state.session.history[-1]["op"] == "fixed_feet"
     path = state.save_scenario(tmp_path / "feet.yaml")
     replayed = ms.run_scenario(path, validate=False).motion
