@@ -1,6 +1,7 @@
 """The browser editor (viser): load, pose, key, constrain, validate and export a motion.
 
-* :mod:`.state` — :class:`EditorState`, one tab's model over an ``EditSession`` (no viser);
+* :mod:`.state` — :class:`EditorState`, one tab's model over an ``EditSession`` (no viser), one
+  part per concern; :mod:`.choices` — the dropdowns' choices, from the operations registry;
 * :mod:`.store` — :class:`TabStore`, the states by browser tab, autosaved and recovered;
 * :mod:`.body`, :mod:`.props_view` — the humanoid and the props in the 3D scene;
 * :mod:`.panels` — the GUI panels (timeline, pose, keys, props, Motion-Sphere, file);
