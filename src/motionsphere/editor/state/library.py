@@ -26,7 +26,6 @@ __all__ = ["LIBRARY_PREFIX", "EditorLibrary", "LibraryPart", "parse_tag_text", "
 
 #: How a session names a library motion: ``library:<id>``.
 LIBRARY_PREFIX = "library:"
-_LIBRARY = LIBRARY_PREFIX
 
 
 class EditorLibrary:
@@ -149,11 +148,11 @@ class LibraryPart:
         return self._library
 
     def _library_ref(self, id: str) -> str:
-        id = str(id).removeprefix(_LIBRARY).strip()
+        id = str(id).removeprefix(LIBRARY_PREFIX).strip()
         if not id or id == "(none)":
             raise MotionValueError("choose a library motion first (the library list is empty?)")
         self._need_library().get(id)  # an unknown id fails here, naming the library and close ids
-        return _LIBRARY + id
+        return LIBRARY_PREFIX + id
 
 
     # --- the library and scenarios -------------------------------------------------------------------
@@ -163,7 +162,8 @@ class LibraryPart:
         lib = None if self._library is None else self._library.open()
         base = self.session.base
         src = str(self.session.source or "")
-        lid = base.metadata.get("library_id") or (src[len(_LIBRARY) :] if src.startswith(_LIBRARY) else None)
+        from_source = src.removeprefix(LIBRARY_PREFIX) if src.startswith(LIBRARY_PREFIX) else None
+        lid = base.metadata.get("library_id") or from_source
         if lib is None or not isinstance(lid, str) or lid not in lib:
             return None
         return lid if lib.id_of(base) == lid else None
@@ -207,13 +207,9 @@ class LibraryPart:
                 parent = lib.add_motion(
                     self.session.base, f"{id}-base", note=f"base of {id!r} ({what})", on_duplicate="skip"
                 )
-            used = [
-                r["params"]["other"] for r in steps if str(r["params"].get("other", "")).startswith(_LIBRARY)
-            ]
-            used += [
-                r["params"]["chunk"] for r in steps if str(r["params"].get("chunk", "")).startswith(_LIBRARY)
-            ]
-            parents = list(dict.fromkeys([parent, *(u[len(_LIBRARY) :] for u in used)]))
+            refs = (str(r["params"].get(name, "")) for name in ("other", "chunk") for r in steps)
+            used = [ref.removeprefix(LIBRARY_PREFIX) for ref in refs if ref.startswith(LIBRARY_PREFIX)]
+            parents = list(dict.fromkeys([parent, *used]))
             lib.add_motion(motion, id, tags=tag_map, parents=parents, steps=steps, tool="editor", note=note)
             self.history.mark_saved()
             self.message = f"saved library:{id} ({len(steps)} steps from {parent})"
@@ -248,9 +244,8 @@ class LibraryPart:
                 save(self.session.base, base_file, overwrite=overwrite)
                 ref = base_file.name
             hm = {"variant": self.model.variant, "height": self.model.height}
-            motions = (
-                {} if ref.startswith(_LIBRARY) else {"base": {"path": ref, "fps": self.session.base.fps}}
-            )
+            in_library = ref.startswith(LIBRARY_PREFIX)
+            motions = {} if in_library else {"base": {"path": ref, "fps": self.session.base.fps}}
             scenario_from_session(
                 self.session,
                 "base" if motions else ref,
@@ -275,12 +270,12 @@ class LibraryPart:
         refs = []
         lid = self.base_library_id()
         if lid is not None:
-            refs.append(_LIBRARY + lid)
+            refs.append(LIBRARY_PREFIX + lid)
         src = self.session.source
-        if src is not None and not str(src).startswith(_LIBRARY) and Path(src).is_file():
+        if src is not None and not str(src).startswith(LIBRARY_PREFIX) and Path(src).is_file():
             refs.append(str(Path(src).resolve()))
         for ref in refs:
-            opts = {} if ref.startswith(_LIBRARY) else {"fps": base.fps}
+            opts = {} if ref.startswith(LIBRARY_PREFIX) else {"fps": base.fps}
             try:
                 m = MotionSources(library=self._library, load_options=opts).resolve(ref, probe)
             except MotionError:

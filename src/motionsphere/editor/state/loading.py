@@ -18,7 +18,7 @@ from ...humanoid import SEGMENTS, VARIANTS, humanoid
 from ...io import load
 from ...motion import Motion
 from ..history import EditorHistory
-from .library import LIBRARY_PREFIX as _LIBRARY
+from .library import LIBRARY_PREFIX
 
 __all__ = ["MAX_NEW_FRAMES", "MAX_UPLOAD_BYTES", "LoadingPart", "on_humanoid"]
 
@@ -77,7 +77,7 @@ class LoadingPart:
     def load_library(self, id: str) -> None:
         """Edit the library's motion ``id`` (a new session; its source is ``library:<id>``)."""
         ref = self._library_ref(id)
-        id = ref[len(_LIBRARY) :]
+        id = ref[len(LIBRARY_PREFIX) :]
         motion = self._need_library().get(id)
         self.load_motion(motion, ref)
         self.message = f"loaded library:{id} ({motion.num_frames} frames)"
