@@ -44,9 +44,10 @@ class OverlayPart:
             return
         pts = np.asarray(m.global_positions[a : b + 1, j], dtype=np.float32)
         t = (np.arange(a, b + 1) - s.frame) / max(s.trail_frames, 1)
-        rgb = np.where(
-            (t < 0)[:, None], [[40, 110, 230]], [[240, 130, 20]]
-        ) * (1 - 0.65 * np.abs(t))[:, None] + 255 * 0.65 * np.abs(t)[:, None]
+        rgb = (
+            np.where((t < 0)[:, None], [[40, 110, 230]], [[240, 130, 20]]) * (1 - 0.65 * np.abs(t))[:, None]
+            + 255 * 0.65 * np.abs(t)[:, None]
+        )
         colours = np.stack((rgb[:-1], rgb[1:]), axis=1).astype(np.uint8)
         scene = self.client.scene
         line = scene.add_line_segments(
@@ -70,8 +71,9 @@ class OverlayPart:
         m = s.session.motion
         compare = s.session.base if p.sphere_compare.value and s.session.can_undo else None
         self.views.update(
-            ViewRequest(m, compare, s.selected, min(s.frame, m.num_frames - 1), tuple(s.keys), s.model,
-                        s.sphere_views)  # fmt: skip
+            ViewRequest(
+                m, compare, s.selected, min(s.frame, m.num_frames - 1), tuple(s.keys), s.model, s.sphere_views
+            )  # fmt: skip
         )
         if not s.sphere_3d:
             if self.sphere is not None:

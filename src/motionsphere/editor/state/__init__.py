@@ -128,6 +128,5 @@ class EditorState(
         else:
             self._start(on_humanoid(motion), source)
 
-
     def __repr__(self) -> str:
         return f"EditorState(tab {self.tab}, {self.motion!r}, frame {self.frame}, step {self.session_step})"

@@ -41,7 +41,6 @@ def _plain(params: Mapping[str, Any]) -> dict[str, Any]:
     return json.loads(json.dumps(dict(params), default=default))
 
 
-
 class EditingPart:
     """The motion shown, its previews and commits, the undo list, the frame and the playback range."""
 
@@ -53,7 +52,6 @@ class EditingPart:
     @property
     def num_frames(self) -> int:
         return self.motion.num_frames
-
 
     # --- previews and commits --------------------------------------------------------------------------
 

@@ -22,8 +22,6 @@ def remap_frame(frame: int, keys: list[int], new_keys: list[int]) -> int:
     return int(round(float(np.interp(frame, k, n))))
 
 
-
-
 class KeysPart:
     """Capturing and deleting keys, setting interval speeds, rebuilding between the keys."""
 

@@ -109,8 +109,6 @@ def writable_extensions() -> tuple[str, ...]:
     return tuple(out)
 
 
-
-
 def _same_motion(a: Motion, b: Motion, atol: float = 1e-9) -> bool:
     """Same skeleton, frame rate and frames (local rotations, root positions) within ``atol``."""
     return (
@@ -121,7 +119,6 @@ def _same_motion(a: Motion, b: Motion, atol: float = 1e-9) -> bool:
         and np.allclose(a.local_rotations, b.local_rotations, atol=atol, rtol=0)
         and np.allclose(a.root_positions, b.root_positions, atol=atol, rtol=0)
     )
-
 
 
 class LibraryPart:
@@ -153,7 +150,6 @@ class LibraryPart:
             raise MotionValueError("choose a library motion first (the library list is empty?)")
         self._need_library().get(id)  # an unknown id fails here, naming the library and close ids
         return LIBRARY_PREFIX + id
-
 
     # --- the library and scenarios -------------------------------------------------------------------
 

@@ -37,8 +37,6 @@ def on_humanoid(motion: Motion) -> Motion:
     return to_humanoid(motion)
 
 
-
-
 class LoadingPart:
     """Loading a motion into the tab: each load is a fresh session, history and keys."""
 
@@ -62,7 +60,6 @@ class LoadingPart:
         self.play_range = None
         self.last_reach = None
         self.save_settings()
-
 
     def load_motion(self, motion: Motion, source: str | Path | None = None) -> None:
         """Edit another motion (mapped onto the humanoid); a new session, new undo history, no

@@ -21,7 +21,6 @@ __all__ = ["OpsPart"]
 class OpsPart:
     """The Ops tab's operations, each one undoable session step."""
 
-
     def _op(
         self, op: str, message: str, remap: Callable[[int, int], int | None] | None = None, **params: Any
     ) -> Motion:

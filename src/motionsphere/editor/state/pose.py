@@ -34,7 +34,6 @@ class ReachResult:
     why: str = ""  # what stopped it: a prop and segment, a joint's limits, the limb's length
 
 
-
 def effector_of(segment: str) -> str | None:
     """The IK handle that moves ``segment``: a hand or foot for the limb's segments, ``"chest"``
     or ``"pelvis"`` for the trunk; ``None`` for a segment no IK handle moves (the head)."""
@@ -58,8 +57,6 @@ def heading(motion: Motion, frame: int) -> NDArray[np.float64]:
     f[2] = 0.0
     n = float(np.linalg.norm(f))
     return f / n if n > 1e-6 else np.array([1.0, 0.0, 0.0])
-
-
 
 
 class PosePart:

@@ -34,8 +34,6 @@ def moved_prop(prop: Prop, position: ArrayLike) -> Prop:
     return prop_from_dict(d)
 
 
-
-
 class PropsPart:
     """Adding, moving, resizing and removing props; contacts at a frame."""
 

@@ -43,7 +43,6 @@ class SettingsPart:
     def settings_file(self) -> Path | None:
         return None if self.autosave_dir is None else self.autosave_dir / f"{self.tab}.editor.json"
 
-
     # --- persistence ------------------------------------------------------------------------------------
 
     def settings(self) -> dict[str, Any]:
@@ -86,9 +85,7 @@ class SettingsPart:
                 self.scope = data.get("scope") if data.get("scope") in SCOPES else self.scope
                 self.window = int(data.get("window", self.window))
                 self.falloff = data.get("falloff") if data.get("falloff") in FALLOFFS else self.falloff
-                self.foot_mode = (
-                    data.get("foot_mode") if data.get("foot_mode") in FOOT_MODES else "fixed"
-                )
+                self.foot_mode = data.get("foot_mode") if data.get("foot_mode") in FOOT_MODES else "fixed"
                 self.props_stop = bool(data.get("props_stop", True))
                 self.props = [prop_from_dict(p) for p in data.get("props", [])]
                 self.keys = sorted(int(k) for k in data.get("keys", []))
