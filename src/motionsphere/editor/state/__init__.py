@@ -89,37 +89,42 @@ class EditorState(
         session: EditSession | None = None,
         library: EditorLibrary | None = None,
     ) -> None:
-        self.lock = threading.RLock()
-        self._library = library
-        self.tab = tab
-        self.autosave_dir = None if autosave_dir is None else Path(autosave_dir)
+        self.lock = threading.RLock()  # viser calls back from many threads: every part holds it
+        # the motion, previews, the undo list, the frame (editing.py)
         self.frame = 0
+        self.play_range: tuple[int, int] | None = None  # frames [first, last] playback loops over
+        self._pending: tuple[str, dict[str, Any], Motion, Any] | None = None
+        self._validation: tuple[int, Any] | None = None
+        self.history = EditorHistory()
+        self.last_info: Any = None
+        self.message = ""
+        # posing (pose.py)
         self.selected = "r_upper_arm"
         self.mode = "ik"  # "fk" or "ik"
-        self.scope = "window with falloff"
+        self.scope = "window with falloff"  # a key of choices.SCOPES
         self.window = 15  # half-width [frames]
         self.falloff = "smooth"
-        self.foot_mode = "fixed"  # "fixed" or "free"
+        self.foot_mode = "fixed"  # one of choices.FOOT_MODES
         self.props_stop = True
+        self.last_reach: ReachResult | None = None
+        # props (props.py), keys (keys.py)
         self.props: list[Prop] = []
         self.keys: list[int] = []
         self.speeds: dict[int, str] = {}  # key interval index -> speed
+        # the library (library.py), the autosave files (settings.py)
+        self._library = library
+        self.tab = tab
+        self.autosave_dir = None if autosave_dir is None else Path(autosave_dir)
+        # the page's settings, kept and autosaved (settings.py) but used by the UI only
         self.playing = False
         self.loop = True
         self.speed = 1.0
-        self.play_range: tuple[int, int] | None = None  # frames [first, last] playback loops over
         self.camera: dict[str, Any] | None = None  # the page's last camera (camera.View.to_json)
         self.follow = False  # the camera follows the pelvis
         self.trail = False  # the selected effector's motion trail
         self.trail_frames = 30  # its half-length [frames]
         self.sphere_views = "front and back"
         self.sphere_3d = False  # the Motion-Sphere beside the body in the 3D view
-        self.message = ""
-        self.last_reach: ReachResult | None = None
-        self.last_info: Any = None
-        self._pending: tuple[str, dict[str, Any], Motion, Any] | None = None
-        self._validation: tuple[int, Any] | None = None
-        self.history = EditorHistory()
         if session is not None:
             self.session = session
             session.sources = self._sources()
