@@ -9,8 +9,6 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-import numpy as np
-
 from ...errors import MotionValueError
 from ...motion import Motion
 from ..choices import BLEND_MASKS, RESAMPLE_SPEEDS
@@ -82,9 +80,7 @@ class OpsPart:
                     f"speed must be {', '.join(RESAMPLE_SPEEDS)} or a positive factor, got {speed!r}"
                 ) from None
         if not isinstance(speed, str):
-            speed = float(speed)
-            if not (np.isfinite(speed) and speed > 0):
-                raise MotionValueError(f"speed must be a positive factor, got {speed!r}")
+            speed = float(speed)  # checked by the operation: a positive factor
         before = self.num_frames
         return self._op(
             "resample",
