@@ -127,31 +127,24 @@ class EditingPart:
 
     def undo(self) -> Motion:
         """Take back the last step: a motion step (the session's) or a prop or key change."""
-        with self.lock:
-            self.commit()
-            entry = self.history.pop_undo()
-            if entry is None:
-                raise MotionValueError("nothing to undo")
-            if entry.motion:
-                self.session.undo()
-            self._restore(entry.before)
-            self._clamp_frame()
-            self.message = f"undone: {entry.what}" if entry.what else "undone"
-            self.save_settings()
-            return self.session.motion
+        return self._step_back_or_on(back=True)
 
     def redo(self) -> Motion:
         """Make the last undone step again."""
+        return self._step_back_or_on(back=False)
+
+    def _step_back_or_on(self, *, back: bool) -> Motion:
         with self.lock:
             self.commit()
-            entry = self.history.pop_redo()
+            entry = self.history.pop_undo() if back else self.history.pop_redo()
             if entry is None:
-                raise MotionValueError("nothing to redo")
+                raise MotionValueError(f"nothing to {'undo' if back else 'redo'}")
             if entry.motion:
-                self.session.redo()
-            self._restore(entry.after)
+                (self.session.undo if back else self.session.redo)()
+            self._restore(entry.before if back else entry.after)
             self._clamp_frame()
-            self.message = f"redone: {entry.what}" if entry.what else "redone"
+            done = "undone" if back else "redone"
+            self.message = f"{done}: {entry.what}" if entry.what else done
             self.save_settings()
             return self.session.motion
 
