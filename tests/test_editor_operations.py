@@ -25,16 +25,17 @@ from motionsphere.kinematics.ik import EFFECTORS
 HAND = 4  # r_hand in the humanoid's joint order
 
 
-@pytest.fixture(scope="module")
-def hook() -> ms.Motion:
-    return boxing_hook()
+@pytest.fixture
+def state(tmp_path) -> EditorState:
+    """A tab on the boxing hook at frame 38 (its base motion, ``state.session.base``, is the hook)."""
+    s = EditorState(boxing_hook(), autosave_dir=tmp_path, tab="ops")
+    s.frame = 38
+    return s
 
 
 @pytest.fixture
-def state(hook, tmp_path) -> EditorState:
-    s = EditorState(hook, autosave_dir=tmp_path, tab="tab0001")
-    s.frame = 38
-    return s
+def hook(state) -> ms.Motion:
+    return state.session.base
 
 
 def test_every_dropdown_offers_exactly_what_the_registry_declares():
