@@ -37,7 +37,6 @@ PENDING_MODULES = {
     },
     "editor/state.py": "#16 (editor UX): EditorState is split by concern after it lands",
     "editor/app.py": "#16 (editor UX): ClientUI is split by concern after it lands",
-    "kinematics/calibration.py": "#12's follow-up works in it",
     "sphere/validate.py": "#12's follow-up works in sphere/",
 }
 PENDING_FUNCTIONS = {
@@ -120,10 +119,7 @@ def test_every_module_has_a_layer():
 
 
 #: Modules other issues are reworking now that still import upward until their work lands.
-PENDING_UPWARD = {
-    "kinematics/calibration.py": "its session-folder reading and calibration files (io) are to move "
-    "out of kinematics/ (the standing test's surface heights are kinematics/surface.py)",
-}
+PENDING_UPWARD: dict[str, str] = {}
 
 
 def test_imports_point_down_the_layer_order():

@@ -14,6 +14,7 @@ from typing import Any
 from .._cache import memoized
 from ..errors import FormatError, MotionValueError, OptionHint
 from ..motion import Motion
+from . import calibration_files  # noqa: F401 - installs the hinge calibration's files (kinematics reads none)
 from .registry import Format, atomic_write, check_options
 
 __all__ = ["Format", "formats", "load", "save", "format_for"]
