@@ -37,7 +37,6 @@ PENDING_MODULES = {
     },
     "editor/state.py": "#16 (editor UX): EditorState is split by concern after it lands",
     "editor/app.py": "#16 (editor UX): ClientUI is split by concern after it lands",
-    "sphere/validate.py": "#12's follow-up works in sphere/",
 }
 PENDING_FUNCTIONS = {
     **{

@@ -64,7 +64,7 @@ from ..motion import Motion
 from ..rotations import quat_apply, quat_between, quat_exp
 from ..skeleton import frozen_array
 
-__all__ = ["LEGACY_LUNE", "MODES", "Region", "mode_limits", "mode_specs", "regions_for"]
+__all__ = ["LEGACY_LUNE", "MODES", "Region", "cone_inside", "mode_limits", "mode_specs", "regions_for"]
 
 Array = NDArray[np.float64]
 
@@ -526,3 +526,30 @@ def mode_limits(model: Humanoid, mode: str) -> Any:
     from ..kinematics.limits import JointLimits
 
     return JointLimits.from_humanoid(model, anatomy=True)
+
+
+def cone_inside(d: NDArray[np.float64], limits: list) -> NDArray[np.bool_]:
+    """Directions (F, K, 3) whose swing chart point lies inside its cone's per-quadrant ellipse
+    (a subset of ``contains_direction``: what it passes is inside, the rest is checked exactly)."""
+    b = np.stack([lim.bone_axis for lim in limits])
+    a1 = np.stack([lim.a1 for lim in limits])
+    a2 = np.stack([lim.a2 for lim in limits])
+    half = np.stack([lim.half_angles for lim in limits])  # (K, 4): a1+, a1-, a2+, a2-
+    dx, dy, dz = np.moveaxis(d, -1, 0).copy()  # component-major: contiguous (F, K) each
+    bx, by, bz = b.T
+    cx = by * dz - bz * dy  # b × d
+    cy = bz * dx - bx * dz
+    cz = bx * dy - by * dx
+    sv = np.sqrt(cx * cx + cy * cy + cz * cz)
+    alpha = np.arctan2(sv, dx * bx + dy * by + dz * bz)
+    k = alpha / np.maximum(sv, 1e-300)
+    th1 = (cx * a1[:, 0] + cy * a1[:, 1] + cz * a1[:, 2]) * k
+    th2 = (cx * a2[:, 0] + cy * a2[:, 1] + cz * a2[:, 2]) * k
+    # 1 / half-angle per quadrant; a zero half-angle admits only 0 there (inf · 0 is taken as 0)
+    with np.errstate(divide="ignore"):
+        inv = 1.0 / half
+    ra = th1 * np.where(th1 >= 0.0, inv[:, 0], inv[:, 1])
+    rb = th2 * np.where(th2 >= 0.0, inv[:, 2], inv[:, 3])
+    ra = np.where(th1 == 0.0, 0.0, ra)
+    rb = np.where(th2 == 0.0, 0.0, rb)
+    return ra * ra + rb * rb < 1.0 - 1e-12
