@@ -156,3 +156,40 @@ def test_pairing_explains_the_most_jumps_with_the_fewest_frames():
     assert _windows(t, 116, 300, 3, False, True, always) == [(33, 85), (95, 116)]  # the end flipped
     assert _windows(np.array([300, 302]), 600, 300, 3, True, True, always) == []  # a 2-frame spike
     assert _windows(np.array([40, 100, 130]), 900, 300, 3, True, False, always) == [(0, 40), (100, 130)]
+
+
+def test_a_sensor_turned_a_quarter_turn_is_found_in_the_world():
+    """A 90° flip of an upper-arm sensor at 60 Hz is within what a shoulder turns in one frame
+    (158°), but beyond what the sensor's gyroscope reports (±2000 °/s per axis: 72° per frame with
+    the margin); it is found on the sensed bone, in the window between the flip and its return."""
+    m = swinging(600)
+    axis = np.cross(H.joint("r_upper_arm").bone_axis, (1.0, 0.0, 0.0))
+    bad = flipped(m, "r_upper_arm", 200, 210, axis=axis / np.linalg.norm(axis), angle=0.5 * math.pi)
+    q, g = np.asarray(bad.local_rotations), np.asarray(bad.global_rotations)
+    assert "r_upper_arm" not in find_jumps(q, SK.parents, SK.names, 60.0, min_run=3)
+    found = find_jumps(q, SK.parents, SK.names, 60.0, min_run=3, global_rotations=g, sensed=SK.names)
+    assert set(found) == {"r_upper_arm"}  # its children kept their sensors' orientations
+    assert found["r_upper_arm"].frames.tolist() == list(range(200, 210))
+    assert found["r_upper_arm"].jumps.tolist() == [200, 210]
+    assert found["r_upper_arm"].angles_deg == pytest.approx([90.0, 90.0], abs=5.0)  # with the swing
+    # the validator judges sensed data so, and other data by the joints' speeds alone
+    imu = ms.validate(bad.with_metadata(data_source="imu"), checks=("jumps",))
+    assert imu.bones["r_upper_arm"].jump_frames.tolist() == list(range(200, 210))
+    assert not imu.ok and "r_upper_arm" in imu.violations
+    mocap = ms.validate(bad.with_metadata(data_source="mocap"), checks=("jumps",))
+    assert mocap.bones["r_upper_arm"].jump_frames.size == 0  # the shoulder could turn so (its
+    # forearm, whose elbow could not, is what the joints' speeds see)
+    assert ms.validate(m.with_metadata(data_source="imu"), checks=("jumps",)).ok  # the clean one
+
+
+def test_the_sensor_bound_needs_a_positive_speed_and_judges_only_sensed_bones():
+    m = swinging(120)
+    q, g = np.asarray(m.local_rotations), np.asarray(m.global_rotations)
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(MotionValueError, match="sensor_speed_dps"):
+            find_jumps(q, SK.parents, SK.names, 60.0, global_rotations=g, sensed=SK.names,
+                       sensor_speed_dps=bad)  # fmt: skip
+    # a bound below the swing's own speed (at most 270 °/s here) flags the sensed bone only
+    slow = find_jumps(q, SK.parents, SK.names, 60.0, global_rotations=g, sensed=("r_lower_arm",),
+                      sensor_speed_dps=100.0)  # fmt: skip
+    assert set(slow) == {"r_lower_arm"}

@@ -45,7 +45,7 @@ marker swaps of a hand or forearm, 37-51° in 1/120 s).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Any
@@ -56,7 +56,7 @@ from numpy.typing import NDArray
 from ..errors import MotionValueError
 from ..rotations import quat_conjugate, quat_multiply
 
-__all__ = ["JOINT_SPEEDS", "MAX_WINDOW_S", "BoneJumps", "find_jumps", "jump_limits"]
+__all__ = ["JOINT_SPEEDS", "MAX_WINDOW_S", "SENSOR_SPEED_DPS", "BoneJumps", "find_jumps", "jump_limits"]
 
 #: The fastest a joint turns [deg/s] (its bone relative to the parent; the pelvis: in the world),
 #: with a margin; see the module docstring for the sources.
@@ -75,6 +75,11 @@ JOINT_SPEEDS: Mapping[str, float] = MappingProxyType(
 )
 #: Longest flip window [s]: a jump and its return further apart are two separate jumps.
 MAX_WINDOW_S = 5.0
+#: The fastest an IMU's own orientation turns as it reports it [deg/s]: its gyroscope's full scale,
+#: ±2000 °/s per axis in the Xsens MTw Awinda of the sensed unit motions and MT exports (Paulich et al.
+#: 2018, the paper's ref. [30]), on all three axes at once (× √3), with 25 % margin. The fastest
+#: segment of the 52 sensed unit motions turns at 1650 °/s (a kick's shank).
+SENSOR_SPEED_DPS = 2000.0 * math.sqrt(3.0) * 1.25
 
 
 @dataclass(frozen=True, eq=False)
@@ -119,8 +124,13 @@ def find_jumps(
     *,
     min_run: int = 1,
     max_window_s: float = MAX_WINDOW_S,
+    global_rotations: NDArray[np.float64] | None = None,
+    sensed: Iterable[str] = (),
+    sensor_speed_dps: float = SENSOR_SPEED_DPS,
 ) -> dict[str, BoneJumps]:
-    """The bones whose rotation relative to their parent jumps (see the module docstring).
+    """The bones whose rotation relative to their parent jumps, or, for the bones ``sensed`` by
+    their own IMU, whose orientation in the world turns faster than the sensor can measure (see the
+    module docstring).
 
     Parameters
     ----------
@@ -136,6 +146,13 @@ def find_jumps(
         Windows shorter than this [frames] are dropped.
     max_window_s : float
         Longest window between a jump and its return [s].
+    global_rotations : ndarray, shape (F, J, 4), optional
+        The segments' orientations in the world, for the ``sensed`` bones.
+    sensed : iterable of str
+        Bones each carrying its own IMU (their world orientation is the sensor's, turned by a
+        calibration); judged also against ``sensor_speed_dps``.
+    sensor_speed_dps : float
+        The fastest turn an IMU reports [deg/s] (:data:`SENSOR_SPEED_DPS`).
 
     Returns
     -------
@@ -146,47 +163,86 @@ def find_jumps(
     n = q.shape[0]
     if n < 2:
         return {}
+    window = max(1, int(round(max_window_s * fps)))
+    found: dict[int, list[tuple[NDArray[np.bool_], NDArray[np.int64], NDArray[np.float64]]]] = {}
     # |cos(angle / 2)| of each frame-to-frame rotation, (F - 1, J); q and -q are one rotation
     dot = np.abs(np.einsum("fjk,fjk->fj", q[1:], q[:-1]))
     bound = jump_limits(names, fps)
-    limit, flip_cos = np.cos(0.5 * bound), np.cos(np.minimum(bound, 0.5 * math.pi))
-    jumped = dot < limit[None]
-    if not jumped.any():
+    jumped = dot < np.cos(0.5 * bound)[None]
+    sensors = [names.index(b) for b in sensed if b in names] if global_rotations is not None else []
+    fast = np.zeros_like(jumped)  # a sensed bone turning in the world faster than its sensor measures
+    if sensors:
+        if not (np.isfinite(sensor_speed_dps) and sensor_speed_dps > 0):
+            raise MotionValueError(f"sensor_speed_dps must be positive, got {sensor_speed_dps!r}")
+        g = np.asarray(global_rotations, dtype=np.float64)
+        gdot = np.abs(np.einsum("fjk,fjk->fj", g[1:, sensors], g[:-1, sensors]))
+        gbound = min(math.radians(sensor_speed_dps) / float(fps), math.pi)
+        fast[:, sensors] = gdot < math.cos(0.5 * gbound)
+    if not (jumped.any() or fast.any()):
         return {}
+    # a parent's jump, of its joint or of its sensor, moves its children too: theirs are not their own
+    moved = jumped | fast
     parents = np.asarray(parents)
     has_parent = parents >= 0
-    own = jumped.copy()
-    own[:, has_parent] &= ~jumped[:, parents[has_parent]]  # a parent's jump moves its children too
-    window = max(1, int(round(max_window_s * fps)))
-
-    def delta(t: int, j: int) -> NDArray[np.float64]:
-        """The bone's turn from frame t - 1 to t, in its own frame."""
-        return quat_multiply(quat_conjugate(q[t - 1, j]), q[t, j])
-
-    out = {}
+    own, own_world = jumped.copy(), fast.copy()
+    own[:, has_parent] &= ~moved[:, parents[has_parent]]
+    own_world[:, has_parent] &= ~moved[:, parents[has_parent]]
     for j in np.flatnonzero(own.any(axis=0)):
-        t = np.flatnonzero(own[:, j]) + 1  # the frame each jump lands on
-        angles = np.degrees(2.0 * np.arccos(np.clip(dot[t - 1, j], 0.0, 1.0)))
-        mask = np.zeros(n, dtype=bool)
-        # more than twice the bound: the frames between it and an end may be flipped (fewer than
-        # min_run of them, whatever the jump: a spike at the clip's edge, like a T-pose frame 0)
-        flip = dot[t - 1, j] < flip_cos[j]
-        starts = bool(t[0] <= window and (flip[0] or t[0] < min_run))
-        ends = bool(n - t[-1] <= window and (flip[-1] or n - t[-1] < min_run))
-
-        def returns(a: int, b: int, j: int = int(j)) -> bool:
-            # the jump at b undoes the one at a: δ_a ⊗ δ_b within the two frames' own turn (a
-            # flip F is δ_a ≈ F, δ_b ≈ F⁻¹ whatever the bone did in between)
-            d = quat_multiply(delta(a, j), delta(b, j))
-            return bool(abs(d[0]) >= math.cos(0.5 * bound[j]))
-
-        for a, b in _windows(t, n, window, min_run, starts, ends, returns):
-            mask[a:b] = True
+        jumps = _bone_jumps(q[:, j], dot[:, j], own[:, j], bound[j], window, min_run)
+        found.setdefault(int(j), []).append(jumps)
+    for k, j in enumerate(sensors):
+        if own_world[:, j].any():
+            jumps = _bone_jumps(g[:, j], gdot[:, k], own_world[:, j], gbound, window, min_run)
+            found.setdefault(j, []).append(jumps)
+    out = {}
+    for j, parts in sorted(found.items()):
+        mask = np.logical_or.reduce([m for m, _, _ in parts])
+        t = np.concatenate([t for _, t, _ in parts])
+        angles = np.concatenate([a for _, _, a in parts])
+        order = np.argsort(t, kind="stable")
+        t, keep = np.unique(t[order], return_index=True)
         frames = np.flatnonzero(mask)
         edges = np.flatnonzero(np.diff(np.concatenate(([0], mask.view(np.int8), [0]))))
         runs = [(int(s), int(e)) for s, e in zip(edges[::2], edges[1::2], strict=True)]
-        out[names[j]] = BoneJumps(frames.astype(np.int64), runs, t.astype(np.int64), angles)
+        out[names[j]] = BoneJumps(frames.astype(np.int64), runs, t.astype(np.int64), angles[order][keep])
     return out
+
+
+def _bone_jumps(
+    q: NDArray[np.float64],
+    dot: NDArray[np.float64],
+    jumped: NDArray[np.bool_],
+    bound: float,
+    window: int,
+    min_run: int,
+) -> tuple[NDArray[np.bool_], NDArray[np.int64], NDArray[np.float64]]:
+    """One bone's flagged frames (F,), the frames its jumps land on and their angles [deg], from its
+    rotations ``q`` (F, 4) (relative to its parent, or in the world), ``dot`` (F - 1,) the |cos| of
+    half of each frame-to-frame turn, ``jumped`` (F - 1,) the turns that are the bone's jumps, and
+    the largest turn per frame ``bound`` [rad]."""
+    n = q.shape[0]
+    t = np.flatnonzero(jumped) + 1  # the frame each jump lands on
+    angles = np.degrees(2.0 * np.arccos(np.clip(dot[t - 1], 0.0, 1.0)))
+    mask = np.zeros(n, dtype=bool)
+    # more than twice the bound: the frames between it and an end may be flipped (fewer than
+    # min_run of them, whatever the jump: a spike at the clip's edge, like a T-pose frame 0)
+    flip = dot[t - 1] < math.cos(min(bound, 0.5 * math.pi))
+    starts = bool(t[0] <= window and (flip[0] or t[0] < min_run))
+    ends = bool(n - t[-1] <= window and (flip[-1] or n - t[-1] < min_run))
+
+    def delta(f: int) -> NDArray[np.float64]:
+        """The bone's turn from frame f - 1 to f, in its own frame."""
+        return quat_multiply(quat_conjugate(q[f - 1]), q[f])
+
+    def returns(a: int, b: int) -> bool:
+        # the jump at b undoes the one at a: δ_a ⊗ δ_b within the two frames' own turn (a flip F
+        # is δ_a ≈ F, δ_b ≈ F⁻¹ whatever the bone did in between)
+        d = quat_multiply(delta(a), delta(b))
+        return bool(abs(d[0]) >= math.cos(0.5 * bound))
+
+    for a, b in _windows(t, n, window, min_run, starts, ends, returns):
+        mask[a:b] = True
+    return mask, t.astype(np.int64), angles
 
 
 def _windows(

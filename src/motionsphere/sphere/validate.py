@@ -19,7 +19,11 @@ the areas):
     segment solved upside down): :func:`.jumps.find_jumps` on the local rotations, with the bounds
     per joint of :data:`.jumps.JOINT_SPEEDS` at the motion's frame rate; the frames between a jump
     and its return (at most :data:`.jumps.MAX_WINDOW_S`) are flagged on the bone that jumped, even
-    when the flipped pose is one its joint can take. Windows shorter than ``min_run`` are dropped.
+    when the flipped pose is one its joint can take. For sensed (IMU) data, each segment with its
+    own sensor is also judged in the world: its orientation cannot turn in one frame more than the
+    sensor's gyroscope measures (:data:`.jumps.SENSOR_SPEED_DPS`), which finds a sensor turned by
+    90° that a shoulder, relative to the chest, could turn at 60 Hz. Windows shorter than
+    ``min_run`` are dropped.
 ``"locked_twist"`` (not in the default checks)
     The same for joints whose twist the limits lock at 0 (elbows, knees, chest, hands, feet):
     the twist these joints cannot make, e.g. the forearm pronation an IMU on the forearm
@@ -156,10 +160,13 @@ def rotation_reports(
     reference: Any,
     checks: Iterable[str],
     mode: str = "limits",
+    sensed: Iterable[str] = (),
 ) -> tuple[dict[str, BoneReport], Any]:
     """Per-bone sphere and twist reports of a motion already on ``model`` (tolerance [rad]), and,
     in ``mode="anatomy"``, what gives the motion in DoF the editing model lacks (a callable
-    returning the :class:`UnmodelledDoF` per bone; ``{}`` in the other modes)."""
+    returning the :class:`UnmodelledDoF` per bone; ``{}`` in the other modes). ``sensed``: the
+    bones that carry their own IMU, whose orientation the jumps check also judges against the
+    sensor's range (:data:`.jumps.SENSOR_SPEED_DPS`)."""
     checks = set(checks)
     r, _ = relative_rotations(motion, reference)
     specs = mode_specs(model, mode)
@@ -177,7 +184,11 @@ def rotation_reports(
         from .jumps import find_jumps
 
         sk = model.skeleton
-        jumps = find_jumps(np.asarray(motion.local_rotations), sk.parents, names, motion.fps, min_run=min_run)
+        sensed = tuple(sensed)
+        jumps = find_jumps(
+            np.asarray(motion.local_rotations), sk.parents, names, motion.fps, min_run=min_run,
+            global_rotations=np.asarray(motion.global_rotations) if sensed else None, sensed=sensed,
+        )  # fmt: skip
     else:
         jumps = {}
     cols = sorted(twist_of)
@@ -387,6 +398,17 @@ def data_source(motion: Motion) -> str:
     return "humanoid" if set(SEGMENTS) <= set(names) and set(names) <= set(SEGMENTS) | {"head"} else "mocap"
 
 
+def sensed_segments(motion: Motion, model: Humanoid) -> tuple[str, ...]:
+    """The segments of a sensed motion on the humanoid that carry their own IMU: those its source
+    drives (``metadata["retargeted_from"]["mapping"]``; every segment of a motion made on the
+    humanoid and marked ``data_source="imu"``). Hands, feet and a head without a sensor ride on
+    their parents and are not among them."""
+    from ..kinematics.limb_turns import mapped_segments
+
+    mapped = mapped_segments(motion)
+    return tuple(b for b in model.skeleton.names if mapped is None or b in mapped)
+
+
 def validate(
     motion: Motion,
     *,
@@ -453,8 +475,9 @@ def validate(
         motion = calibrate_motion(motion, calibration, model)
     regions = _regions(model, mode)
     bones, unmodelled = rotation_reports(
-        motion, model, regions, tolerance=tol, min_run=min_run, reference=reference, checks=checks, mode=mode
-    )
+        motion, model, regions, tolerance=tol, min_run=min_run, reference=reference, checks=checks, mode=mode,
+        sensed=sensed_segments(motion, model) if source == "imu" else (),
+    )  # fmt: skip
     skipped: dict[str, str] = {}
     run = checks
     if source == "imu" and np.ptp(np.asarray(motion.root_positions), axis=0).max() == 0.0:
