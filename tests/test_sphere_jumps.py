@@ -180,12 +180,6 @@ def test_a_sensor_turned_a_quarter_turn_is_found_in_the_world():
     assert mocap.bones["r_upper_arm"].jump_frames.size == 0  # the shoulder could turn so (its
     # forearm, whose elbow could not, is what the joints' speeds see)
     assert ms.validate(m.with_metadata(data_source="imu"), checks=("jumps",)).ok  # the clean one
-    # a recording that starts with the sensor turned: one jump, which the sensor cannot have made
-    start = flipped(m, "r_upper_arm", 0, 40, axis=axis / np.linalg.norm(axis), angle=0.5 * math.pi)
-    g0 = np.asarray(start.global_rotations)
-    edge = find_jumps(np.asarray(start.local_rotations), SK.parents, SK.names, 60.0, min_run=3,
-                      global_rotations=g0, sensed=SK.names)  # fmt: skip
-    assert edge["r_upper_arm"].frames.tolist() == list(range(40))
 
 
 def test_the_sensor_bound_needs_a_positive_speed_and_judges_only_sensed_bones():

@@ -192,9 +192,7 @@ def find_jumps(
         found.setdefault(int(j), []).append(jumps)
     for k, j in enumerate(sensors):
         if own_world[:, j].any():
-            # a sensor does not measure a turn beyond its range at all: near an end, such a jump may
-            # close a window that end opens (its joint's speed bound asks for twice its own)
-            jumps = _bone_jumps(g[:, j], gdot[:, k], own_world[:, j], gbound, window, min_run, edge=gbound)
+            jumps = _bone_jumps(g[:, j], gdot[:, k], own_world[:, j], gbound, window, min_run)
             found.setdefault(j, []).append(jumps)
     out = {}
     for j, parts in sorted(found.items()):
@@ -217,20 +215,18 @@ def _bone_jumps(
     bound: float,
     window: int,
     min_run: int,
-    edge: float | None = None,
 ) -> tuple[NDArray[np.bool_], NDArray[np.int64], NDArray[np.float64]]:
     """One bone's flagged frames (F,), the frames its jumps land on and their angles [deg], from its
     rotations ``q`` (F, 4) (relative to its parent, or in the world), ``dot`` (F - 1,) the |cos| of
     half of each frame-to-frame turn, ``jumped`` (F - 1,) the turns that are the bone's jumps, and
-    the largest turn per frame ``bound`` [rad]. A jump near an end larger than ``edge`` [rad]
-    (default twice the bound) may close a window that end opens."""
+    the largest turn per frame ``bound`` [rad]."""
     n = q.shape[0]
     t = np.flatnonzero(jumped) + 1  # the frame each jump lands on
     angles = np.degrees(2.0 * np.arccos(np.clip(dot[t - 1], 0.0, 1.0)))
     mask = np.zeros(n, dtype=bool)
-    # more than ``edge``: the frames between it and an end may be flipped (fewer than min_run of
-    # them, whatever the jump: a spike at the clip's edge, like a T-pose frame 0)
-    flip = dot[t - 1] < math.cos(min(0.5 * (2.0 * bound if edge is None else edge), 0.5 * math.pi))
+    # more than twice the bound: the frames between it and an end may be flipped (fewer than
+    # min_run of them, whatever the jump: a spike at the clip's edge, like a T-pose frame 0)
+    flip = dot[t - 1] < math.cos(min(bound, 0.5 * math.pi))
     starts = bool(t[0] <= window and (flip[0] or t[0] < min_run))
     ends = bool(n - t[-1] <= window and (flip[-1] or n - t[-1] < min_run))
 
