@@ -255,3 +255,24 @@ def test_no_clean_real_frame_is_a_jump(sensed, cmu):
     for name, m in {**sensed, **cmu}.items():
         rep = ms.validate(m, checks=("jumps",))
         assert all(b.jump_frames.size == 0 for b in rep.bones.values()), name
+
+
+def test_a_sensed_segment_turns_slower_than_its_sensor_can_report(sensed):
+    """Measured: the fastest segment of the 52 sensed files turns at 1650 °/s in the world (a kick's
+    shank), 0.38 of the sensors' bound (MTw Awinda ±2000 °/s per axis, × √3, + 25 %); the ten
+    segments with a sensor are judged, the hands and feet that ride on them are not."""
+    from motionsphere.humanoid import humanoid_of
+    from motionsphere.rotations import quat_conjugate, quat_multiply
+    from motionsphere.sphere.jumps import SENSOR_SPEED_DPS
+    from motionsphere.sphere.validate import sensed_segments
+
+    fastest = 0.0
+    for name, m in sensed.items():
+        judged = sensed_segments(m, humanoid_of(m))
+        assert set(judged) == {"pelvis", "chest", "r_upper_arm", "r_lower_arm", "l_upper_arm", "l_lower_arm",
+                               "r_upper_leg", "r_lower_leg", "l_upper_leg", "l_lower_leg"}, name  # fmt: skip
+        g = np.asarray(m.global_rotations)[:, [m.skeleton.index(b) for b in judged]]
+        d = quat_multiply(quat_conjugate(g[:-1]), g[1:])
+        turn = 2.0 * np.arctan2(np.linalg.norm(d[..., 1:], axis=-1), np.abs(d[..., 0]))
+        fastest = max(fastest, float(np.degrees(turn.max())) * m.fps)
+    assert 1000.0 < fastest < 0.5 * SENSOR_SPEED_DPS
