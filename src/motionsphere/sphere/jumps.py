@@ -22,6 +22,13 @@ Per frame the bound is ``speed / fps``: at 60 Hz (the OpenIA unit motions) 158°
 33–67° for the others; a jump can only be seen when it is larger than that (a 180° flip at any
 rate above 53 Hz; a 90° flip of an upper arm only above 106 Hz).
 
+**The sensor's bound** (sensed data: ``find_jumps(..., global_rotations=, sensed=)``). A segment
+that carries its own IMU has the sensor's orientation, integrated from its gyroscope: it cannot turn
+in the world, in one frame, by more than the gyroscope measures — :data:`SENSOR_SPEED_DPS`, ±2000 °/s
+per axis (Xsens MTw Awinda), × √3, + 25 %: 72° per frame at 60 Hz. A sensor turned a quarter turn is
+a 90° jump there, which the joints' bound (158° for a shoulder at 60 Hz) lets through. Such a jump
+is the bone's when its parent's joint and sensor did not jump at that frame.
+
 **Which bone.** A bone whose orientation flips turns relative to its parent *and* its children
 turn relative to it; its parent does not turn relative to the grandparent. A jump is the bone's
 where its own rotation jumps and its parent's does not.
