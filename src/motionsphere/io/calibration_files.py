@@ -17,7 +17,6 @@ from pathlib import Path
 
 from .._cache import memoized
 from ..errors import FileExists, FormatError, MotionValueError
-from ..kinematics.calibration import calibrate
 from ..kinematics.calibration_value import Calibration, CalibrationFiles, install_calibration_files
 from .registry import atomic_write
 
@@ -56,6 +55,7 @@ def session_calibration(folder: str | Path, *, fmt: str | None = None) -> Calibr
 
 @memoized(16)
 def _session_calibration(folder: str, key: tuple) -> Calibration:
+    from ..kinematics.calibration import calibrate  # on use: reading a file does not load the fit
     from . import load
 
     motions = {}
