@@ -44,9 +44,6 @@ PENDING_FUNCTIONS = {
     **{
         f: "#17: in progress"
         for f in (
-            "io/asfamc.py:parse_asf",
-            "io/bvh.py:_parse_hierarchy",
-            "io/bvh_write.py:dumps_bvh",
             "io/fbx.py:load_fbx",
             "io/openia.py:_parse_table",
             "io/xsens_mt.py:load_mt_export",

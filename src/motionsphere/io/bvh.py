@@ -321,153 +321,195 @@ def _parse_hierarchy(
     lines: list[str], motion_line: int | None, path
 ) -> tuple[list[_Joint], list[_EndSite], list[str]]:
     """Joints and end sites of the HIERARCHY section, read line by line with an explicit stack."""
-    joints: list[_Joint] = []
-    end_sites: list[_EndSite] = []
-    warns: list[str] = []
-    names: dict[str, int] = {}
-    stack: list[_Joint | _EndSite] = []
-    pending: _Joint | _EndSite | None = None  # declared, waiting for its "{"
-    seen_hierarchy = False
-    last_line = 0
+    reader = _HierarchyReader(path)
+    for i, raw_line in enumerate(lines, start=1):
+        s = raw_line.strip()
+        if s:
+            reader.read(s, i)
+    return reader.result(motion_line)
 
-    def err(reason: str, line: int) -> FormatError:
-        return FormatError(reason, path=path, line=line)
 
-    def describe(node: _Joint | _EndSite) -> str:
+class _HierarchyReader:
+    """One HIERARCHY section, line by line: the joints and end sites so far and the open blocks.
+
+    ``stack`` holds the blocks whose ``{`` is read and ``}`` not yet; ``pending`` a joint or end
+    site declared without its ``{`` on the same line, waiting for it.
+    """
+
+    def __init__(self, path) -> None:
+        self.path = path
+        self.joints: list[_Joint] = []
+        self.end_sites: list[_EndSite] = []
+        self.warns: list[str] = []
+        self.names: dict[str, int] = {}
+        self.stack: list[_Joint | _EndSite] = []
+        self.pending: _Joint | _EndSite | None = None
+        self.seen_hierarchy = False
+        self.last_line = 0
+
+    def err(self, reason: str, line: int) -> FormatError:
+        return FormatError(reason, path=self.path, line=line)
+
+    def describe(self, node: _Joint | _EndSite) -> str:
+        """``ROOT 'Hips' (line 3)``, ``the End Site of 'Head' (line 40)``: a block, for messages."""
         if isinstance(node, _EndSite):
-            return f"the End Site of {joints[node.parent].name!r} (line {node.line})"
+            return f"the End Site of {self.joints[node.parent].name!r} (line {node.line})"
         kind = "ROOT" if node.parent < 0 else "JOINT"
         return f"{kind} {node.name!r} (line {node.line})"
 
-    def close(node: _Joint | _EndSite, line: int) -> None:
-        if node.offset is None:
-            raise err(f"{describe(node)} has no OFFSET", line)
-        if isinstance(node, _Joint) and node.channels is None:
-            node.channels = ()
-            warns.append(f"{describe(node)} has no CHANNELS line; read as 0 channels")
-
-    for i, raw_line in enumerate(lines, start=1):
-        s = raw_line.strip()
-        if not s:
-            continue
-        last_line = i
+    def read(self, s: str, i: int) -> None:
+        """Line ``i`` (1-based), stripped and not blank."""
+        self.last_line = i
         toks = s.split()
         kw = toks[0].upper()
-        if pending is not None and not s.startswith("{"):
-            raise err(f"expected '{{' after {describe(pending)}, found {_clip(s)!r}", i)
-        if not seen_hierarchy:
+        if self.pending is not None and not s.startswith("{"):
+            raise self.err(f"expected '{{' after {self.describe(self.pending)}, found {_clip(s)!r}", i)
+        if not self.seen_hierarchy:
             if kw != "HIERARCHY":
-                raise err(f"a BVH file starts with HIERARCHY, found {_clip(s)!r}", i)
+                raise self.err(f"a BVH file starts with HIERARCHY, found {_clip(s)!r}", i)
         if kw == "HIERARCHY":
-            if seen_hierarchy:
-                raise err("a second HIERARCHY line", i)
+            if self.seen_hierarchy:
+                raise self.err("a second HIERARCHY line", i)
             if len(toks) > 1:
-                raise err(f"unexpected text after HIERARCHY: {_clip(s)!r}", i)
-            seen_hierarchy = True
+                raise self.err(f"unexpected text after HIERARCHY: {_clip(s)!r}", i)
+            self.seen_hierarchy = True
         elif kw in ("ROOT", "JOINT"):
-            name = s[len(toks[0]) :].strip()
-            opens = name.endswith("{")
-            if opens:
-                name = name[:-1].rstrip()
-            if not name:
-                raise err(f"{kw} without a name", i)
-            if kw == "ROOT":
-                if stack:
-                    raise err(f"ROOT {name!r} inside {describe(stack[-1])}; ROOTs cannot be nested", i)
-                parent = -1
-            else:
-                if not stack:
-                    raise err(f"JOINT {name!r} outside of any ROOT block", i)
-                top = stack[-1]
-                if isinstance(top, _EndSite):
-                    raise err(f"JOINT {name!r} inside {describe(top)}; an End Site has no children", i)
-                parent = top.index
-            if name in names:
-                raise err(f"duplicate joint name {name!r} (first at line {joints[names[name]].line})", i)
-            node = _Joint(name, len(joints), parent, i)
-            names[name] = len(joints)
-            joints.append(node)
-            if opens:
-                stack.append(node)
-            else:
-                pending = node
+            self.joint(s, toks, kw, i)
         elif kw == "END":
-            rest = s[len(toks[0]) :].strip()
-            if not rest.lower().startswith("site"):
-                raise err(f"expected 'End Site', found {_clip(s)!r}", i)
-            after = rest[4:].strip()
-            if after not in ("", "{"):
-                raise err(f"unexpected text after End Site: {_clip(after)!r}", i)
-            if not stack:
-                raise err("End Site outside of any ROOT block", i)
-            top = stack[-1]
-            if isinstance(top, _EndSite):
-                raise err(f"End Site inside {describe(top)}", i)
-            node = _EndSite(top.index, i)
-            end_sites.append(node)
-            if after == "{":
-                stack.append(node)
-            else:
-                pending = node
+            self.end_site(s, toks, i)
         elif kw == "OFFSET":
-            if not stack:
-                raise err("OFFSET outside of any joint block", i)
-            top = stack[-1]
-            if top.offset is not None:
-                raise err(f"a second OFFSET in {describe(top)}", i)
-            if len(toks) != 4:
-                raise err(f"OFFSET needs 3 numbers, got {len(toks) - 1}", i)
-            top.offset = tuple(_number(t, path, i, f"OFFSET {'xyz'[k]}") for k, t in enumerate(toks[1:]))
-            top.offset_line = i
+            self.offset(toks, i)
         elif kw == "CHANNELS":
-            if not stack:
-                raise err("CHANNELS outside of any joint block", i)
-            top = stack[-1]
-            if isinstance(top, _EndSite):
-                raise err(f"CHANNELS in {describe(top)}; an End Site has no channels", i)
-            if top.channels is not None:
-                raise err(f"a second CHANNELS line in {describe(top)}", i)
-            top.channels = _parse_channels(toks, top.name, path, i)
+            self.channels(toks, i)
         elif set(s) <= set("{} \t\f\v"):
-            for ch in s:
-                if ch == "{":
-                    if pending is None:
-                        raise err("'{' without a ROOT, JOINT or End Site before it", i)
-                    stack.append(pending)
-                    pending = None
-                elif ch == "}":
-                    if pending is not None:
-                        raise err(f"expected '{{' after {describe(pending)}, found '}}'", i)
-                    if not stack:
-                        raise err("unbalanced '}': no block is open", i)
-                    close(stack.pop(), i)
-        elif not stack and joints and (kw.startswith("FRAME")):
-            raise err(f"missing MOTION line before {_clip(s)!r}", i)
-        elif not stack and joints and _NUMBER_RE.match(toks[0]):
-            raise err("missing MOTION line before the motion data", i)
+            self.braces(s, i)
+        elif not self.stack and self.joints and (kw.startswith("FRAME")):
+            raise self.err(f"missing MOTION line before {_clip(s)!r}", i)
+        elif not self.stack and self.joints and _NUMBER_RE.match(toks[0]):
+            raise self.err("missing MOTION line before the motion data", i)
         else:
-            raise err(
+            raise self.err(
                 f"unexpected {_clip(s)!r}; expected ROOT, JOINT, End Site, OFFSET, CHANNELS, '{{' or '}}'", i
             )
 
-    end_line = motion_line if motion_line is not None else max(last_line, 1)
-    where = "before MOTION" if motion_line is not None else "at the end of the file"
-    if not seen_hierarchy:
-        raise err("no HIERARCHY section", end_line)
-    if pending is not None:
-        raise err(f"expected '{{' after {describe(pending)} {where}", end_line)
-    if stack:
-        raise err(
-            f"unbalanced braces: {describe(stack[-1])} is not closed {where} ({len(stack)} '}}' missing)",
-            end_line,
-        )
-    if not joints:
-        raise err("the HIERARCHY has no ROOT", end_line)
-    if motion_line is None:
-        raise err("no MOTION section", end_line)
-    return joints, end_sites, warns
+    def open(self, node: _Joint | _EndSite, opens: bool) -> None:
+        """A declared block: open now if its ``{`` is on its line, else waiting for it."""
+        if opens:
+            self.stack.append(node)
+        else:
+            self.pending = node
 
+    def joint(self, s: str, toks: list[str], kw: str, i: int) -> None:
+        """``ROOT name`` or ``JOINT name`` (the name may hold spaces; ``{`` may end the line)."""
+        name = s[len(toks[0]) :].strip()
+        opens = name.endswith("{")
+        if opens:
+            name = name[:-1].rstrip()
+        if not name:
+            raise self.err(f"{kw} without a name", i)
+        if kw == "ROOT":
+            if self.stack:
+                raise self.err(
+                    f"ROOT {name!r} inside {self.describe(self.stack[-1])}; ROOTs cannot be nested", i
+                )
+            parent = -1
+        else:
+            if not self.stack:
+                raise self.err(f"JOINT {name!r} outside of any ROOT block", i)
+            top = self.stack[-1]
+            if isinstance(top, _EndSite):
+                raise self.err(f"JOINT {name!r} inside {self.describe(top)}; an End Site has no children", i)
+            parent = top.index
+        if name in self.names:
+            first = self.joints[self.names[name]].line
+            raise self.err(f"duplicate joint name {name!r} (first at line {first})", i)
+        node = _Joint(name, len(self.joints), parent, i)
+        self.names[name] = len(self.joints)
+        self.joints.append(node)
+        self.open(node, opens)
 
+    def end_site(self, s: str, toks: list[str], i: int) -> None:
+        """``End Site`` (``{`` may end the line): the tip of the joint whose block is open."""
+        rest = s[len(toks[0]) :].strip()
+        if not rest.lower().startswith("site"):
+            raise self.err(f"expected 'End Site', found {_clip(s)!r}", i)
+        after = rest[4:].strip()
+        if after not in ("", "{"):
+            raise self.err(f"unexpected text after End Site: {_clip(after)!r}", i)
+        if not self.stack:
+            raise self.err("End Site outside of any ROOT block", i)
+        top = self.stack[-1]
+        if isinstance(top, _EndSite):
+            raise self.err(f"End Site inside {self.describe(top)}", i)
+        node = _EndSite(top.index, i)
+        self.end_sites.append(node)
+        self.open(node, after == "{")
+
+    def offset(self, toks: list[str], i: int) -> None:
+        """``OFFSET x y z`` of the open block, once."""
+        if not self.stack:
+            raise self.err("OFFSET outside of any joint block", i)
+        top = self.stack[-1]
+        if top.offset is not None:
+            raise self.err(f"a second OFFSET in {self.describe(top)}", i)
+        if len(toks) != 4:
+            raise self.err(f"OFFSET needs 3 numbers, got {len(toks) - 1}", i)
+        top.offset = tuple(_number(t, self.path, i, f"OFFSET {'xyz'[k]}") for k, t in enumerate(toks[1:]))
+        top.offset_line = i
+
+    def channels(self, toks: list[str], i: int) -> None:
+        """``CHANNELS n name…`` of the open joint block, once (an End Site has none)."""
+        if not self.stack:
+            raise self.err("CHANNELS outside of any joint block", i)
+        top = self.stack[-1]
+        if isinstance(top, _EndSite):
+            raise self.err(f"CHANNELS in {self.describe(top)}; an End Site has no channels", i)
+        if top.channels is not None:
+            raise self.err(f"a second CHANNELS line in {self.describe(top)}", i)
+        top.channels = _parse_channels(toks, top.name, self.path, i)
+
+    def braces(self, s: str, i: int) -> None:
+        """A line of ``{`` and ``}`` only: open the pending block, close the innermost open one."""
+        for ch in s:
+            if ch == "{":
+                if self.pending is None:
+                    raise self.err("'{' without a ROOT, JOINT or End Site before it", i)
+                self.stack.append(self.pending)
+                self.pending = None
+            elif ch == "}":
+                if self.pending is not None:
+                    raise self.err(f"expected '{{' after {self.describe(self.pending)}, found '}}'", i)
+                if not self.stack:
+                    raise self.err("unbalanced '}': no block is open", i)
+                self.close(self.stack.pop(), i)
+
+    def close(self, node: _Joint | _EndSite, line: int) -> None:
+        """A block's ``}``: it must have had its OFFSET; a joint without CHANNELS gets none (warned)."""
+        if node.offset is None:
+            raise self.err(f"{self.describe(node)} has no OFFSET", line)
+        if isinstance(node, _Joint) and node.channels is None:
+            node.channels = ()
+            self.warns.append(f"{self.describe(node)} has no CHANNELS line; read as 0 channels")
+
+    def result(self, motion_line: int | None) -> tuple[list[_Joint], list[_EndSite], list[str]]:
+        """Joints, end sites and warnings, once the lines up to MOTION (``motion_line``) are read."""
+        end_line = motion_line if motion_line is not None else max(self.last_line, 1)
+        where = "before MOTION" if motion_line is not None else "at the end of the file"
+        if not self.seen_hierarchy:
+            raise self.err("no HIERARCHY section", end_line)
+        if self.pending is not None:
+            raise self.err(f"expected '{{' after {self.describe(self.pending)} {where}", end_line)
+        if self.stack:
+            raise self.err(
+                f"unbalanced braces: {self.describe(self.stack[-1])} is not closed {where} "
+                f"({len(self.stack)} '}}' missing)",
+                end_line,
+            )
+        if not self.joints:
+            raise self.err("the HIERARCHY has no ROOT", end_line)
+        if motion_line is None:
+            raise self.err("no MOTION section", end_line)
+        return self.joints, self.end_sites, self.warns
 
 
 FORMAT = Format(

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -49,6 +50,49 @@ def dumps_bvh(
         The file's text. Joints are written depth first (roots in order); joints other than roots get
         position channels only where their translation differs from the offset.
     """
+    up, scale, rotation_order = _write_options(motion, up, units, rotation_order, precision)
+    sk = motion.skeleton
+    n_frames = motion.num_frames
+    for name in sk.names:
+        if name != name.strip() or name.endswith("{") or "\n" in name or "\r" in name:
+            raise FormatError(
+                f"joint name {name!r} cannot be written to BVH (it would not read back)", field=name
+            )
+    axes = _FileAxes.of(up, scale)
+    offsets_file = axes.vec(sk.offsets)
+    plans, angles = _channel_plans(motion, rotation_order, axes, offsets_file)
+
+    # columns of the MOTION block, in depth-first write order
+    dfs = _dfs_order(sk.parents)
+    columns: list[NDArray] = []
+    is_length: list[bool] = []
+    for j in dfs:
+        t = _translation_file(motion, j, axes, offsets_file)
+        r = 0
+        for is_pos, axis in plans[j]:
+            columns.append(t[:, axis] if is_pos else angles[j][:, r])
+            is_length.append(is_pos)
+            r += not is_pos
+
+    extra = max(0, math.ceil(math.log10(scale / UNITS["cm"]) - 1e-9))
+    len_dec = min(precision + extra, 15)
+    lines = ["HIERARCHY"]
+    _write_hierarchy(lines, sk, dfs, plans, offsets_file, axes.vec(sk.end_site_offsets), len_dec)
+    lines.append("MOTION")
+    lines.append(f"Frames: {n_frames}")
+    lines.append(f"Frame Time: {_frame_time_text(motion)}")
+    head = "\n".join(lines) + "\n"
+    if not columns:
+        return head + "\n" * n_frames
+    decimals = np.where(is_length, len_dec, precision)
+    return head + _motion_rows(np.stack(columns, axis=1), decimals)
+
+
+def _write_options(
+    motion: Motion, up: str | None, units: str | float | None, rotation_order: str | None, precision: int
+) -> tuple[str, float, str | None]:
+    """(up axis, metres per file unit, rotation order or None) of a write, checked; defaults from the
+    source file's ``metadata`` (``up``, ``units``) where it has them."""
     if not isinstance(motion, Motion):
         raise MotionValueError(f"dumps_bvh takes a Motion, got {type(motion).__name__}")
     md = motion.metadata
@@ -70,44 +114,64 @@ def dumps_bvh(
                 f"rotation_order must be a permutation of 'XYZ', e.g. 'ZXY'; got {rotation_order!r}"
             )
         rotation_order = ro
+    return up, scale, rotation_order
 
-    sk = motion.skeleton
+
+@dataclass(frozen=True)
+class _FileAxes:
+    """The world (Z up, metres) -> file (``up``, file units) map of vectors: a signed permutation.
+
+    ``file[a] = factor[a] * world[to_file[a]]``.
+    """
+
+    to_file: NDArray  # (3,) int: the world axis of each file axis
+    factor: NDArray  # (3,) its sign / metres per file unit
+    scale: float  # metres per file unit
+
+    @classmethod
+    def of(cls, up: str, scale: float) -> _FileAxes:
+        # world[i] = sign[i] * file[src[i]]  <=>  file[src[i]] = sign[i] * world[i]
+        src, sign = _axis_map(up)
+        to_file = np.empty(3, np.intp)
+        to_file[src] = np.arange(3)
+        return cls(to_file, sign[to_file] / scale, scale)
+
+    def vec(self, world: NDArray) -> NDArray:
+        """(..., 3) world vectors [m] in the file's axes and units."""
+        return world[..., self.to_file] * self.factor
+
+
+def _translation_file(motion: Motion, j: int, axes: _FileAxes, offsets_file: NDArray) -> NDArray:
+    """(F, 3) translation of joint ``j`` from its parent, in the file's axes and units."""
+    if j == 0:
+        return axes.vec(motion.root_positions)
+    if motion.joint_translations is not None:
+        return axes.vec(motion.joint_translations[:, j])
+    return np.broadcast_to(offsets_file[j], (motion.num_frames, 3))
+
+
+def _channel_plans(
+    motion: Motion, rotation_order: str | None, axes: _FileAxes, offsets_file: NDArray
+) -> tuple[list[list[tuple[bool, int]]], dict[int, NDArray]]:
+    """Per joint its channels (is_pos, axis) and their Euler angles (F, k) [deg], in channel order.
+
+    The layout (:func:`_layouts`) is widened where it cannot hold the motion: position channels where
+    the translation moves off the offset, all three rotation axes where a partial set cannot describe
+    the rotation to 1e-9 rad. Joints with the same three-axis order are converted together.
+    """
     n_frames = motion.num_frames
-    for name in sk.names:
-        if name != name.strip() or name.endswith("{") or "\n" in name or "\r" in name:
-            raise FormatError(
-                f"joint name {name!r} cannot be written to BVH (it would not read back)", field=name
-            )
-    src, sign = _axis_map(up)  # world[i] = sign[i] * file[src[i]]  <=>  file[src[i]] = sign[i] * world[i]
-    to_file = np.empty(3, np.intp)
-    to_file[src] = np.arange(3)  # file[a] = sign[to_file[a]] * world[to_file[a]]
-
-    def file_vec(world: NDArray) -> NDArray:
-        return world[..., to_file] * (sign[to_file] / scale)
-
-    offsets_file = file_vec(sk.offsets)
-    end_offsets_file = file_vec(sk.end_site_offsets)
-
-    def translation_file(j: int) -> NDArray:
-        if j == 0:
-            return file_vec(motion.root_positions)
-        if motion.joint_translations is not None:
-            return file_vec(motion.joint_translations[:, j])
-        return np.broadcast_to(offsets_file[j], (n_frames, 3))
-
     # rotations in the file's axes: q_file = (w, C⁻¹ v)
     q_file = np.empty_like(motion.local_rotations)
     q_file[..., 0] = motion.local_rotations[..., 0]
-    q_file[..., 1:] = file_vec(motion.local_rotations[..., 1:]) * scale
-
-    # channel plan per joint: the layout, widened where it cannot hold the motion
-    length_tol = 1e-9 / scale  # [file units]
+    q_file[..., 1:] = axes.vec(motion.local_rotations[..., 1:]) * axes.scale
+    length_tol = 1e-9 / axes.scale  # [file units]
     plans: list[list[tuple[bool, int]]] = []
     angles: dict[int, NDArray] = {}  # joint -> (F, k) [deg], in its channel order
     groups: dict[str, list[int]] = {}  # 3-axis order -> joints, converted together
     for j, chans in enumerate(_layouts(motion, rotation_order)):
         pos_axes = {axis for is_pos, axis in chans if is_pos}
-        moved = np.abs(translation_file(j) - offsets_file[j]).max(axis=0) > length_tol
+        t = _translation_file(motion, j, axes, offsets_file)
+        moved = np.abs(t - offsets_file[j]).max(axis=0) > length_tol
         if any(moved[a] and a not in pos_axes for a in range(3)):
             chans = [(True, 0), (True, 1), (True, 2), *(c for c in chans if not c[0])]
         order = "".join(_AXES[axis] for is_pos, axis in chans if not is_pos)
@@ -134,37 +198,16 @@ def dumps_bvh(
         e = np.degrees(euler_from_quat(q_file[:, js], order))  # (F, n, 3)
         for k, j in enumerate(js):
             angles[j] = e[:, k]
+    return plans, angles
 
-    # columns of the MOTION block, in depth-first write order
-    dfs = _dfs_order(sk.parents)
-    columns: list[NDArray] = []
-    is_length: list[bool] = []
-    for j in dfs:
-        t = translation_file(j)
-        r = 0
-        for is_pos, axis in plans[j]:
-            columns.append(t[:, axis] if is_pos else angles[j][:, r])
-            is_length.append(is_pos)
-            r += not is_pos
 
-    extra = max(0, math.ceil(math.log10(scale / UNITS["cm"]) - 1e-9))
-    len_dec = min(precision + extra, 15)
-    lines = ["HIERARCHY"]
-    _write_hierarchy(lines, sk, dfs, plans, offsets_file, end_offsets_file, len_dec)
-    lines.append("MOTION")
-    lines.append(f"Frames: {n_frames}")
-    lines.append(f"Frame Time: {_frame_time_text(motion)}")
-    head = "\n".join(lines) + "\n"
-
-    if not columns:
-        return head + "\n" * n_frames
-    values = np.stack(columns, axis=1)
-    decimals = np.where(is_length, len_dec, precision)
+def _motion_rows(values: NDArray, decimals: NDArray) -> str:
+    """The MOTION block's rows of ``values`` (F, C), column c with ``decimals[c]`` decimals."""
     values = np.where(np.abs(values) < 0.5 * 10.0 ** (-decimals), 0.0, values)  # no "-0.000000"
     row = " ".join(f"%.{d}f" for d in decimals)
-    out = [head]
+    out = []
     step = max(1, 200_000 // values.shape[1])
-    for f0 in range(0, n_frames, step):
+    for f0 in range(0, values.shape[0], step):
         chunk = values[f0 : f0 + step]
         out.append("\n".join([row] * len(chunk)) % tuple(chunk.ravel().tolist()))
         out.append("\n")
