@@ -364,8 +364,23 @@ def _parse_table(
     warnings : list of str
     """
     lines = _split_lines(text)
-    warnings: list[str] = []
+    sub, n_header, j = _parse_header(lines)
+    bones = SUB_OPTIONS[sub]
+    names = [BONE_NAMES[b] for b in bones]
+    table, line_nos = _data_rows(lines, j + 1, names)
+    n_rows = len(table)
+    _check_row_count(n_rows, n_header, frame_tolerance_of(n_header, tolerance), rows, line_nos, j + 1)
+    q, warnings = _unit_quaternions(table, line_nos, names)
+    lines_arr = np.asarray(line_nos, dtype=np.int64)
+    warnings.extend(_row_count_warnings(n_rows, n_header, rows))
+    if n_rows > n_header and rows == "header":
+        q = q[:n_header]
+        lines_arr = lines_arr[:n_header]
+    return q, lines_arr, int(sub), int(n_header), n_rows, warnings
 
+
+def _parse_header(lines: list[str]) -> tuple[int, int, int]:
+    """(sub-option, the header's frame count, 0-based index of the Frames line) of the two header lines."""
     i = _next_nonblank(lines, 0)
     if i == len(lines):
         raise FormatError(
@@ -409,28 +424,38 @@ def _parse_table(
         raise FormatError(f"{FRAMES_KEY} 0: a motion needs at least one frame", line=j + 1)
     if len(tokens) > 2:
         raise FormatError(f"unexpected text after '{FRAMES_KEY} {n_header}': {_show(tokens[2])}", line=j + 1)
+    return sub, n_header, j
 
-    bones = SUB_OPTIONS[sub]
-    names = [BONE_NAMES[b] for b in bones]
-    ncol = 4 * len(bones)
+
+def _data_rows(lines: list[str], start: int, names: Sequence[str]) -> tuple[list[list[str]], list[int]]:
+    """The data rows from line index ``start`` on (tokens, 4 a bone) and their 1-based line numbers."""
+    ncol = 4 * len(names)
     line_nos: list[int] = []
     table: list[list[str]] = []
-    for k in range(j + 1, len(lines)):
+    for k in range(start, len(lines)):
         row = lines[k].split()
         if not row:
             continue
         if len(row) != ncol:
             raise FormatError(
-                f"expected {ncol} numbers ({len(bones)} quaternions w x y z: {', '.join(names)}), "
+                f"expected {ncol} numbers ({len(names)} quaternions w x y z: {', '.join(names)}), "
                 f"found {len(row)}",
                 line=k + 1,
             )
         line_nos.append(k + 1)
         table.append(row)
-    n_rows = len(table)
-    allowed = frame_tolerance_of(n_header, tolerance)
+    return table, line_nos
+
+
+def _check_row_count(
+    n_rows: int, n_header: int, allowed: int, rows: str, line_nos: list[int], frames_line: int
+) -> None:
+    """Refuse a file with more rows missing, or (``rows="header"``) more extra, than ``allowed``.
+
+    ``frames_line`` (1-based) is the Frames line's, named when the file has no data row.
+    """
     if n_rows < n_header and (n_header - n_rows > allowed or n_rows == 0):
-        last = line_nos[-1] if line_nos else j + 1
+        last = line_nos[-1] if line_nos else frames_line
         raise FormatError(
             f"the file is truncated: the header says {FRAMES_KEY} {n_header} but the file holds only "
             f"{n_rows} data row{'s' if n_rows != 1 else ''} (up to {allowed} missing are accepted)",
@@ -445,6 +470,15 @@ def _parse_table(
             hint=OptionHint("rows", "all", "to read every row"),
         )
 
+
+def _unit_quaternions(
+    table: list[list[str]], line_nos: list[int], names: Sequence[str]
+) -> tuple[Array, list[str]]:
+    """The rows' quaternions (F, B, 4), renormalised, and a warning if their norms were off.
+
+    A token that is not a number, a value that overflows, a zero quaternion or a norm off 1 by more
+    than ``UNIT_TOLERANCE`` is a FormatError naming the line and the bone's field.
+    """
     flat = list(chain.from_iterable(table))
     values = None
     if _NOT_NUMERIC.search(" ".join(flat)) is None:
@@ -454,8 +488,7 @@ def _parse_table(
             values = None
     if values is None:
         _diagnose(table, line_nos, names)  # raises
-    q = values.reshape(n_rows, len(bones), 4)
-    lines_arr = np.asarray(line_nos, dtype=np.int64)
+    q = values.reshape(len(table), len(names), 4)
 
     finite = np.isfinite(q)
     if not finite.all():
@@ -486,6 +519,7 @@ def _parse_table(
             field=names[b],
         )
     q = q / norm[..., None]
+    warnings = []
     worst = float(dev.max())
     if worst > _RENORM_WARN:
         f, b = (int(x) for x in np.unravel_index(int(np.argmax(dev)), dev.shape))
@@ -493,29 +527,31 @@ def _parse_table(
             f"quaternion norms deviate from 1 by up to {worst:.2g} (line {line_nos[f]}, {names[b]}); "
             "renormalised"
         )
+    return q, warnings
 
+
+def _row_count_warnings(n_rows: int, n_header: int, rows: str) -> list[str]:
+    """What is said when the rows are fewer or more than the header's count (the rows read are kept;
+    extra rows are dropped with ``rows="header"``)."""
     if n_rows < n_header:
-        warnings.append(
+        return [
             f"the header says {FRAMES_KEY} {n_header} but the file holds only {n_rows} data rows; the "
             f"{n_rows} were read (the file may have been cut short)"
-        )
+        ]
     if n_rows > n_header:
         extra = n_rows - n_header
         rows_word = "the extra row was" if extra == 1 else f"the {extra} extra rows were"
         keeps = "keeps it" if extra == 1 else "keeps them"
         if rows == "header":
-            warnings.append(
+            return [
                 f"the header says {FRAMES_KEY} {n_header} but the file holds {n_rows} data rows; "
                 f'{rows_word} ignored, as the authors\' tool does (rows="all" {keeps})'
-            )
-            q = q[:n_header]
-            lines_arr = lines_arr[:n_header]
-        else:
-            warnings.append(
-                f"the header says {FRAMES_KEY} {n_header} but the file holds {n_rows} data rows; "
-                f'all {n_rows} were kept (rows="all")'
-            )
-    return q, lines_arr, int(sub), int(n_header), n_rows, warnings
+            ]
+        return [
+            f"the header says {FRAMES_KEY} {n_header} but the file holds {n_rows} data rows; "
+            f'all {n_rows} were kept (rows="all")'
+        ]
+    return []
 
 
 def _diagnose(table: list[list[str]], line_nos: list[int], names: Sequence[str]) -> None:
