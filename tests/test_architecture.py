@@ -45,7 +45,6 @@ PENDING_FUNCTIONS = {
         f: "#17: in progress"
         for f in (
             "io/fbx.py:load_fbx",
-            "io/xsens_mt.py:load_mt_export",
             "scenario/variations/run.py:generate_variations",
         )
     },
