@@ -44,7 +44,6 @@ PENDING_FUNCTIONS = {
     **{
         f: "#17: in progress"
         for f in (
-            "io/fbx.py:load_fbx",
             "scenario/variations/run.py:generate_variations",
         )
     },

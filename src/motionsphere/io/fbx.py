@@ -35,10 +35,12 @@ import re
 import struct
 import sys
 import zlib
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from .._cache import memoized
 from ..bounds import check_frames
@@ -389,32 +391,14 @@ def load_fbx(
     settings = fbx_settings(path)
     warns: list[str] = []
     world, scale, up_name = _world(settings, up, units, warns)
-    if fps is None:
-        mode = int(settings.get("TimeMode", 0))
-        rate = settings.get("CustomFrameRate", 0.0) if mode == 14 else _TIME_MODES.get(mode, 30.0)
-        rate = rate if 0 < rate <= 1e4 else 30.0
-    elif isinstance(fps, bool) or not isinstance(fps, int | float) or not 0 < fps <= 1e5:
-        raise MotionValueError(f"fps must be a positive number [Hz], got {fps!r}")
-    else:
-        rate = float(fps)
+    rate = _frame_rate(settings, fps)
     scene = _run(path, clip, rate, True, isolate, timeout)
     chosen = int(scene["chosen"])
     if chosen < 0:
         raise _clip_error(path, clip, scene)
     names = [str(n) for n in scene["names"]]
     parents = scene["parents"].astype(np.int64)
-    n = len(names)
-    bones = scene["attrib"] == "BONE"
-    has_children = np.zeros(n, bool)
-    has_children[parents[parents >= 0]] = True
-    is_end = bones & ~has_children & np.array([nm.lower().endswith("end") for nm in names], bool)
-    joints = [k for k in dfs(parents, n) if bones[k] and not is_end[k]]
-    if not joints:
-        kinds = ", ".join(sorted(set(scene["attrib"].tolist())))
-        raise FormatError(
-            f"no skeleton: the file has no bone (LimbNode) nodes (its nodes are: {kinds})", path=path
-        )
-    ends = [k for k in range(n) if is_end[k] and up_to(parents, k, set(joints)) >= 0]
+    joints, ends = _skeleton_nodes(scene, names, parents, path)
     if (scene["inherit"][joints] != 0).any():
         warns.append("some joints ignore their parent's scale (FBX inherit mode); read as normal inheritance")
     rest = scene["rest"].copy()
@@ -427,34 +411,6 @@ def load_fbx(
     n_frames = max(1, round(max(t1 - t0, 0.0) * rate) + 1)
     check_frames(n_frames, len(joints), what=f"the stack ({t1 - t0:.6g} s at {rate:g} Hz)", path=path)
     times = t0 + np.arange(n_frames) / rate
-    tracks = []
-    for b, node in enumerate(scene["baked_nodes"]):
-        if node < 0:
-            continue
-        parts = []
-        for kind, sl, rot in (
-            ("t", slice(0, 3), False),
-            ("r", slice(3, 7), True),
-            ("s", slice(7, 10), False),
-        ):
-            off = scene[f"{kind}_offsets"]
-            k = scene[f"{kind}_keys"][off[b] : off[b + 1]]
-            if len(k):
-                vals = quat_wxyz_from_xyzw(k[:, 1:]) if rot else k[:, 1:]
-                if rot:
-                    vals = vals / np.linalg.norm(vals, axis=1, keepdims=True)
-                parts.append((sl, k[:, 0], vals, rot))
-        tracks.append((int(node), parts))
-
-    def sample(t: np.ndarray) -> dict[int, np.ndarray]:
-        out = {}
-        for node, parts in tracks:
-            trs = np.tile(rest[node], (len(t), 1))
-            for sl, keys, vals, rot in parts:
-                trs[:, sl] = sample_curve(keys, vals, "LINEAR", t, rot)
-            out[node] = trs
-        return out
-
     stack_names = [str(s) for s in scene["stack_names"]]
     meta = {
         "format": "fbx",
@@ -473,7 +429,7 @@ def load_fbx(
         names,
         joints,
         trs_matrices(rest),
-        sample,
+        _NodeSampler(_node_tracks(scene), rest),
         times,
         rate,
         world,
@@ -481,6 +437,82 @@ def load_fbx(
         metadata=meta,
         path=path,
     )
+
+
+def _frame_rate(settings: dict[str, Any], fps: float | None) -> float:
+    """The sampling rate [Hz]: ``fps``, else the file's ``TimeMode`` (or its custom rate), else 30."""
+    if fps is None:
+        mode = int(settings.get("TimeMode", 0))
+        rate = settings.get("CustomFrameRate", 0.0) if mode == 14 else _TIME_MODES.get(mode, 30.0)
+        return rate if 0 < rate <= 1e4 else 30.0
+    if isinstance(fps, bool) or not isinstance(fps, int | float) or not 0 < fps <= 1e5:
+        raise MotionValueError(f"fps must be a positive number [Hz], got {fps!r}")
+    return float(fps)
+
+
+def _skeleton_nodes(
+    scene: dict[str, np.ndarray], names: list[str], parents: NDArray, path: Path
+) -> tuple[list[int], list[int]]:
+    """(joint nodes depth first, end nodes): the bone nodes, less the leaf bones named ``...end``, which
+    are end sites (kept where a joint is above them)."""
+    n = len(names)
+    bones = scene["attrib"] == "BONE"
+    has_children = np.zeros(n, bool)
+    has_children[parents[parents >= 0]] = True
+    is_end = bones & ~has_children & np.array([nm.lower().endswith("end") for nm in names], bool)
+    joints = [k for k in dfs(parents, n) if bones[k] and not is_end[k]]
+    if not joints:
+        kinds = ", ".join(sorted(set(scene["attrib"].tolist())))
+        raise FormatError(
+            f"no skeleton: the file has no bone (LimbNode) nodes (its nodes are: {kinds})", path=path
+        )
+    ends = [k for k in range(n) if is_end[k] and up_to(parents, k, set(joints)) >= 0]
+    return joints, ends
+
+
+#: Per animated node its curves: (slice of the TRS row, key times (K,) [s], values (K, n), is a rotation).
+_Tracks = list[tuple[int, list[tuple[slice, NDArray, NDArray, bool]]]]
+
+
+def _node_tracks(scene: dict[str, np.ndarray]) -> _Tracks:
+    """Per animated node its curves of translation (3), rotation (wxyz, 4, normalised) and scale (3),
+    those that have keys."""
+    tracks = []
+    for b, node in enumerate(scene["baked_nodes"]):
+        if node < 0:
+            continue
+        parts = []
+        for kind, sl, rot in (
+            ("t", slice(0, 3), False),
+            ("r", slice(3, 7), True),
+            ("s", slice(7, 10), False),
+        ):
+            off = scene[f"{kind}_offsets"]
+            k = scene[f"{kind}_keys"][off[b] : off[b + 1]]
+            if len(k):
+                vals = quat_wxyz_from_xyzw(k[:, 1:]) if rot else k[:, 1:]
+                if rot:
+                    vals = vals / np.linalg.norm(vals, axis=1, keepdims=True)
+                parts.append((sl, k[:, 0], vals, rot))
+        tracks.append((int(node), parts))
+    return tracks
+
+
+@dataclass(frozen=True)
+class _NodeSampler:
+    """The animated nodes' TRS rows (T, 10) at times (T,) [s]: the rest row where a curve is missing."""
+
+    tracks: _Tracks
+    rest: NDArray  # (N, 10) every node's rest TRS row (translation, wxyz, scale)
+
+    def __call__(self, t: np.ndarray) -> dict[int, np.ndarray]:
+        out = {}
+        for node, parts in self.tracks:
+            trs = np.tile(self.rest[node], (len(t), 1))
+            for sl, keys, vals, rot in parts:
+                trs[:, sl] = sample_curve(keys, vals, "LINEAR", t, rot)
+            out[node] = trs
+        return out
 
 
 FORMAT = Format(
