@@ -44,7 +44,6 @@ PENDING_FUNCTIONS = {
     **{
         f: "#17: in progress"
         for f in (
-            "scenario/variations/run.py:generate_variations",
         )
     },
     "scenario/model.py:parse_scenario": "#15's follow-up works in scenario/model.py",

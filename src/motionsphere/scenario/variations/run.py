@@ -27,7 +27,7 @@ from typing import Any
 from ..._cache import Memo
 from ...errors import MotionError, MotionValueError
 from ...io.registry import atomic_write
-from .sweep import Sweep, Variation, is_sweep, load_sweep, parse_sweep, variation_plan
+from .sweep import Sweep, Variation, VariationPlan, is_sweep, load_sweep, parse_sweep, variation_plan
 
 __all__ = ["VariationsReport", "generate_variations", "run_variation"]
 
@@ -517,48 +517,17 @@ def generate_variations(
     options = {"data_root": root, "library": lib_path}
 
     out = Path(out_dir)
-    (out / MOTIONS).mkdir(parents=True, exist_ok=True)
-    manifest = {"sweep": sweep.to_dict(), "scenario": _fingerprint(base.to_dict()), "ending": ending}
-    previous = out / MANIFEST
-    if previous.exists():
-        try:
-            old = json.loads(previous.read_text("utf-8"))
-        except (OSError, json.JSONDecodeError):
-            old = None
-        if old != manifest:
-            raise MotionValueError(
-                f"{out} holds variations of another sweep, scenario or format ({previous}); "
-                "write to another folder (or delete it)"
-            )
-    else:
-        atomic_write(previous, json.dumps(manifest, indent=1, sort_keys=True) + "\n")
-
+    _open_folder(out, {"sweep": sweep.to_dict(), "scenario": _fingerprint(base.to_dict()), "ending": ending})
     journal = out / JOURNAL
     records = _read_journal(journal)
-    total = len(plan)
-    report = VariationsReport(out, total, executor=kind if isinstance(kind, str) else type(kind).__name__)
-    done = 0
-    if progress is not None:
-        progress(done, total)
-
-    def todo() -> Iterator[Variation]:  # the plan without the finished variations, lazily
-        nonlocal done
-        for v in plan:
-            rec = records.get(v.index)
-            if rec is not None and rec.get("params") == _jsonable(dict(v.params)) and _finished(rec, out):
-                report.resumed.append(v.index)
-                done += 1
-                if progress is not None:
-                    progress(done, total)
-            else:
-                yield v
-
-    remaining = todo()
+    report = VariationsReport(out, len(plan), executor=kind if isinstance(kind, str) else type(kind).__name__)
+    tally = _Tally(progress, len(plan))
+    remaining = _unfinished(plan, records, out, report, tally)
     first = next(remaining, None)
     if first is not None:
         job = _Job(ref, ending, runner, options)
         with _executor(kind, workers, scheduler) as (pool, first_done, slots), open(journal, "ab") as jf:
-            size = batch_size or max(1, min(32, (total - len(report.resumed)) // (4 * slots)))
+            size = batch_size or max(1, min(32, (len(plan) - len(report.resumed)) // (4 * slots)))
             chunks = itertools.chain([first], remaining)
             in_flight: dict[Any, dict[int, Variation]] = {}  # future -> its variations by index
             while True:
@@ -575,13 +544,62 @@ def generate_variations(
                         report.computed.append(v.index)
                         if res["error"] is not None:
                             report.failed[v.index] = res["error"]
-                        done += 1
-                        if progress is not None:
-                            progress(done, total)
+                        tally.add()
     report.index_files = _write_index(out, [records[v.index] for v in plan])
     report.computed.sort()
     report.seconds = time.perf_counter() - t_start
     return report
+
+
+def _open_folder(out: Path, manifest: dict[str, Any]) -> None:
+    """Make ``out/motions``; write the run's manifest (sweep, scenario fingerprint, file ending) to
+    ``out/sweep.json``, or refuse a folder whose manifest is another run's."""
+    (out / MOTIONS).mkdir(parents=True, exist_ok=True)
+    previous = out / MANIFEST
+    if previous.exists():
+        try:
+            old = json.loads(previous.read_text("utf-8"))
+        except (OSError, json.JSONDecodeError):
+            old = None
+        if old != manifest:
+            raise MotionValueError(
+                f"{out} holds variations of another sweep, scenario or format ({previous}); "
+                "write to another folder (or delete it)"
+            )
+    else:
+        atomic_write(previous, json.dumps(manifest, indent=1, sort_keys=True) + "\n")
+
+
+class _Tally:
+    """The variations finished so far, said to ``progress(done, total)`` at the start and after each."""
+
+    def __init__(self, progress: Progress | None, total: int) -> None:
+        self.progress, self.total, self.done = progress, total, 0
+        if progress is not None:
+            progress(0, total)
+
+    def add(self) -> None:
+        self.done += 1
+        if self.progress is not None:
+            self.progress(self.done, self.total)
+
+
+def _unfinished(
+    plan: VariationPlan,
+    records: dict[int, dict[str, Any]],
+    out: Path,
+    report: VariationsReport,
+    tally: _Tally,
+) -> Iterator[Variation]:
+    """The plan without the variations a previous run finished (same parameters, file there), lazily;
+    those are counted as resumed as the plan is walked."""
+    for v in plan:
+        rec = records.get(v.index)
+        if rec is not None and rec.get("params") == _jsonable(dict(v.params)) and _finished(rec, out):
+            report.resumed.append(v.index)
+            tally.add()
+        else:
+            yield v
 
 
 def _fingerprint(data: Any) -> str:
