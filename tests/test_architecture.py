@@ -40,14 +40,7 @@ PENDING_MODULES = {
     "kinematics/calibration.py": "#12's follow-up works in it",
     "sphere/validate.py": "#12's follow-up works in sphere/",
 }
-PENDING_FUNCTIONS = {
-    **{
-        f: "#17: in progress"
-        for f in (
-        )
-    },
-    "scenario/model.py:parse_scenario": "#15's follow-up works in scenario/model.py",
-}
+PENDING_FUNCTIONS: dict[str, str] = {}
 
 
 def _modules() -> list[Path]:

@@ -401,9 +401,6 @@ def _string(w: _Where, node: Mapping[str, Any], key: str, name: str, default: An
 
 def parse_scenario(data: Any, *, source: str | Path | None = None) -> Scenario:
     """Validate plain scenario data (from :func:`read_yaml` or a dict) into a :class:`Scenario`."""
-    from ..constraints.props import check_props, prop_from_dict
-    from ..humanoid import VARIANTS
-
     src = None if source is None else Path(source)
     w = _Where(src)
     if not isinstance(data, Mapping):
@@ -421,6 +418,48 @@ def parse_scenario(data: Any, *, source: str | Path | None = None) -> Scenario:
     description = data.get("description") or ""
     if not isinstance(description, str):
         raise w.error("must be text", data, "description", "description")
+    body = _humanoid_spec(w, data)
+    motions = _motion_specs(w, data)
+    motion = _string(w, data, "motion", "")
+    props = _props(w, data)
+    ids = [p.id for p in props]
+
+    cnode = _mapping(w, data.get("constraints"), "constraints", data, "constraints")
+    _known(w, cnode, ("props",), "constraints")
+    cprops = _constraint_props(w, cnode, ids, "constraints")
+    feet = data.get("feet", "free")
+    if feet not in ("free", "fixed"):
+        raise w.error(f"must be free or fixed, got {feet!r}", data, "feet", "feet")
+
+    snode = data.get("steps") or LineList()
+    if not isinstance(snode, list):
+        raise w.error("must be a list of steps", data, "steps", "steps")
+    steps = tuple(_step(w, snode, i, ids) for i in range(len(snode)))
+    outputs = _outputs(w, data)
+    touch, tol = _checks(w, data, ids)
+    waived = _waived(w, data)
+    return Scenario(
+        name=name,
+        source=src,
+        humanoid=body,
+        motion=motion,
+        motions=MappingProxyType(motions),
+        props=tuple(props),
+        constraint_props=cprops,
+        feet=feet,
+        steps=steps,
+        outputs=tuple(outputs),
+        touch=tuple(touch),
+        tolerance=float(tol),
+        description=description,
+        waived=MappingProxyType(waived),
+        data=_freeze(data),
+    )
+
+
+def _humanoid_spec(w: _Where, data: Mapping[str, Any]) -> HumanoidSpec:
+    """``humanoid: {variant, height}`` (default the 1.75 m male)."""
+    from ..humanoid import VARIANTS
 
     hm = _mapping(w, data.get("humanoid"), "humanoid", data, "humanoid")
     _known(w, hm, ("variant", "height"), "humanoid")
@@ -434,7 +473,11 @@ def parse_scenario(data: Any, *, source: str | Path | None = None) -> Scenario:
         raise w.error(
             f"must be a stature in metres (0.3 to 3.0), got {height!r}", hm, "height", "humanoid.height"
         )
+    return HumanoidSpec(variant, float(height))
 
+
+def _motion_specs(w: _Where, data: Mapping[str, Any]) -> dict[str, MotionSpec]:
+    """``motions:``, by name: a path, or ``{path | library, fps, options, start, stop}``."""
     motions: dict[str, MotionSpec] = {}
     mnode = _mapping(w, data.get("motions"), "motions", data, "motions")
     for mname, spec in mnode.items():
@@ -462,7 +505,12 @@ def parse_scenario(data: Any, *, source: str | Path | None = None) -> Scenario:
             if k in spec and (isinstance(spec[k], bool) or not isinstance(spec[k], int)):
                 raise w.error(f"must be a frame number, got {spec[k]!r}", spec, k, f"{f}.{k}")
         motions[mname] = MotionSpec(mname, ref, _freeze(opts), spec.get("start"), spec.get("stop"))
-    motion = _string(w, data, "motion", "")
+    return motions
+
+
+def _props(w: _Where, data: Mapping[str, Any]) -> list[Any]:
+    """``props:``, each checked alone (an error names its index) and then together."""
+    from ..constraints.props import check_props, prop_from_dict
 
     props = []
     pnode = data.get("props") or LineList()
@@ -474,23 +522,13 @@ def parse_scenario(data: Any, *, source: str | Path | None = None) -> Scenario:
         except MotionError as e:
             raise w.error(str(e), pnode, i, f"props[{i}]") from None
     try:
-        props = list(check_props(props))
+        return list(check_props(props))
     except MotionError as e:
         raise w.error(str(e), pnode, None, "props") from None
-    ids = [p.id for p in props]
 
-    cnode = _mapping(w, data.get("constraints"), "constraints", data, "constraints")
-    _known(w, cnode, ("props",), "constraints")
-    cprops = _constraint_props(w, cnode, ids, "constraints")
-    feet = data.get("feet", "free")
-    if feet not in ("free", "fixed"):
-        raise w.error(f"must be free or fixed, got {feet!r}", data, "feet", "feet")
 
-    snode = data.get("steps") or LineList()
-    if not isinstance(snode, list):
-        raise w.error("must be a list of steps", data, "steps", "steps")
-    steps = tuple(_step(w, snode, i, ids) for i in range(len(snode)))
-
+def _outputs(w: _Where, data: Mapping[str, Any]) -> list[Output]:
+    """``outputs:``, each a path (its kind from the ending) or ``{path, kind}``."""
     outputs = []
     onode = data.get("outputs") or LineList()
     if not isinstance(onode, list):
@@ -507,7 +545,12 @@ def parse_scenario(data: Any, *, source: str | Path | None = None) -> Scenario:
         if kind not in _OUTPUT_KINDS:
             raise w.error(f"must be one of {', '.join(_OUTPUT_KINDS)}, got {kind!r}", o, "kind", f"{f}.kind")
         outputs.append(Output(path, kind))
+    return outputs
 
+
+def _checks(w: _Where, data: Mapping[str, Any], ids: list[str]) -> tuple[list[TouchCheck], float]:
+    """``checks: {touch: [{effector, target}], tolerance}``: the touches (targets among the props
+    ``ids``) and their tolerance [m] (default 0.01)."""
     chk = _mapping(w, data.get("checks"), "checks", data, "checks")
     _known(w, chk, ("touch", "tolerance"), "checks")
     touch = []
@@ -525,7 +568,11 @@ def parse_scenario(data: Any, *, source: str | Path | None = None) -> Scenario:
     tol = chk.get("tolerance", 0.01)
     if isinstance(tol, bool) or not isinstance(tol, int | float) or tol < 0:
         raise w.error(f"must be a distance >= 0 [m], got {tol!r}", chk, "tolerance", "checks.tolerance")
+    return touch, tol
 
+
+def _waived(w: _Where, data: Mapping[str, Any]) -> dict[str, str]:
+    """``waive: {check: reason}``: validation checks the scenario waives, each with its reason."""
     wnode = _mapping(w, data.get("waive"), "waive", data, "waive")
     waived = {}
     for check, reason in wnode.items():
@@ -536,24 +583,7 @@ def parse_scenario(data: Any, *, source: str | Path | None = None) -> Scenario:
         if not isinstance(reason, str) or not reason.strip():
             raise w.error("give the reason the check is waived (text)", wnode, check, f)
         waived[check] = reason.strip()
-
-    return Scenario(
-        name=name,
-        source=src,
-        humanoid=HumanoidSpec(variant, float(height)),
-        motion=motion,
-        motions=MappingProxyType(motions),
-        props=tuple(props),
-        constraint_props=cprops,
-        feet=feet,
-        steps=steps,
-        outputs=tuple(outputs),
-        touch=tuple(touch),
-        tolerance=float(tol),
-        description=description,
-        waived=MappingProxyType(waived),
-        data=_freeze(data),
-    )
+    return waived
 
 
 def _constraint_props(
