@@ -35,6 +35,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from timing import best_of
+
 ROOT = Path(__file__).resolve().parents[1]
 SOURCE = ROOT.parent / "shared" / "data" / "bvh-cmu" / "01_01.bvh"
 TILED_FRAMES = 50_000
@@ -42,15 +44,6 @@ MIB = 1024.0  # ru_maxrss is in KiB on Linux
 
 
 # --- the measurements, each run in its own process ------------------------------------------------------
-
-
-def _best(fn, repeat: int) -> float:
-    best = float("inf")
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t)
-    return best
 
 
 def _measure(kind: str, path: str, repeat: int) -> dict:
@@ -67,7 +60,7 @@ def _measure(kind: str, path: str, repeat: int) -> dict:
     if kind == "baseline":  # the interpreter with numpy, scipy and motionsphere imported
         out["seconds"] = 0.0
     elif kind == "ours-load":
-        out["seconds"] = _best(lambda: load_bvh(path), repeat)
+        out["seconds"] = best_of(lambda: load_bvh(path), repeat, warmups=0)
     elif kind == "ours-fk":
         m = load_bvh(path)
 
@@ -75,7 +68,7 @@ def _measure(kind: str, path: str, repeat: int) -> dict:
             fresh = ms.Motion(m.skeleton, m.fps, m.root_positions, m.local_rotations, m.joint_translations)
             return fresh.global_positions, fresh.end_site_positions
 
-        out["seconds"] = _best(fk, repeat)
+        out["seconds"] = best_of(fk, repeat, warmups=0)
     elif kind == "ours-tracemalloc":
         import tracemalloc
 
@@ -88,17 +81,21 @@ def _measure(kind: str, path: str, repeat: int) -> dict:
     elif kind == "pybvh-load":
         import pybvh
 
-        out["seconds"] = _best(lambda: pybvh.read_bvh_file(path), repeat)
+        out["seconds"] = best_of(lambda: pybvh.read_bvh_file(path), repeat, warmups=0)
     elif kind == "pybvh-fk":
         import pybvh
 
         b = pybvh.read_bvh_file(path)
-        out["seconds"] = _best(lambda: pybvh.frames_to_node_positions(b, b.root_pos, b.joint_angles), repeat)
+
+        def fk_pybvh() -> object:
+            return pybvh.frames_to_node_positions(b, b.root_pos, b.joint_angles)
+
+        out["seconds"] = best_of(fk_pybvh, repeat, warmups=0)
     elif kind == "loadtxt":
         with open(path, "rb") as f:
             head = f.read(1 << 16)
         skip = head[: head.index(b"Frame Time")].count(b"\n") + 1
-        out["seconds"] = _best(lambda: np.loadtxt(path, skiprows=skip), repeat)
+        out["seconds"] = best_of(lambda: np.loadtxt(path, skiprows=skip), repeat, warmups=0)
     else:
         raise SystemExit(f"unknown measurement {kind!r}")
     out["maxrss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / MIB

@@ -26,27 +26,16 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-import time
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+from timing import best_of
 
 import motionsphere as ms
 from motionsphere.evaluate.align import dtw, features
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "bvh-cmu"
-
-
-def best_of(fn: Callable[[], object], repeat: int) -> float:
-    """Best wall time [s] of ``repeat`` calls (after one warm-up call)."""
-    fn()
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
 
 
 def tiled(m: ms.Motion, frames: int) -> ms.Motion:

@@ -13,10 +13,10 @@ Run: ``.venv/bin/python benchmarks/bench_edit.py`` (exit status 1 if a case miss
 
 from __future__ import annotations
 
-import statistics
 import sys
-import time
 from collections.abc import Callable
+
+from timing import median_and_best_ms
 
 from motionsphere.demo import boxing_hook
 from motionsphere.edit import displace, edit_with_layer, rotate_joint, set_dofs
@@ -29,14 +29,7 @@ REPEATS = 60
 
 def _time(fn: Callable[[], object], repeats: int = REPEATS) -> tuple[float, float]:
     """Median and best wall time of ``fn`` [ms], after two warm-up calls."""
-    fn()
-    fn()
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append((time.perf_counter() - t0) * 1e3)
-    return statistics.median(times), min(times)
+    return median_and_best_ms(fn, repeats, warmups=2)
 
 
 def _sideways(rot, j: int):

@@ -14,12 +14,10 @@ Run: ``.venv/bin/python benchmarks/bench_fbx_gltf.py``.
 
 from __future__ import annotations
 
-import statistics
-import time
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+from timing import median_and_best_ms
 
 import motionsphere as ms
 from motionsphere.io.bvh import dumps_bvh
@@ -29,17 +27,6 @@ from motionsphere.io.gltf import dumps_gltf, load_gltf, load_gltf_clips
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 GLB = DATA / "gltf" / "RobotExpressive.glb"
 FBX = DATA / "fbx" / "animation_with_skeleton.fbx"
-
-
-def _time(fn: Callable[[], object], repeats: int) -> tuple[float, float]:
-    """Median and best wall time of ``fn`` [ms], after one warm-up call."""
-    fn()
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append((time.perf_counter() - t0) * 1e3)
-    return statistics.median(times), min(times)
 
 
 def _row(name: str, med: float, best: float, base: float | None = None) -> None:
@@ -65,22 +52,22 @@ def main() -> int:
     import pygltflib
 
     print(f"glTF read: {GLB.name}")
-    base, best = _time(lambda: pygltflib.GLTF2().load(str(GLB)), 5)
+    base, best = median_and_best_ms(lambda: pygltflib.GLTF2().load(str(GLB)), 5)
     _row("pygltflib GLTF2().load (baseline, parse only)", base, best)
     clips = load_gltf_clips(GLB)
-    med, best = _time(lambda: load_gltf_clips(GLB), 5)
+    med, best = median_and_best_ms(lambda: load_gltf_clips(GLB), 5)
     _row(f"load_gltf_clips: all {len(clips)} clips, one parse", med, best, base)
-    med, best = _time(lambda: [load_gltf(GLB, clip=name) for name in clips], 2)
+    med, best = median_and_best_ms(lambda: [load_gltf(GLB, clip=name) for name in clips], 2)
     _row(f"load_gltf x {len(clips)} (a parse per clip)", med, best, base * len(clips))
     frames = sum(m.num_frames for m in clips.values())
     print(f"  ({frames} frames in all, {clips['Punch'].num_joints} joints)")
 
     print(f"FBX read: {FBX.name}")
-    base, best = _time(lambda: pufbx.anim_to_array(str(FBX), 0, resample_rate=24.0), 20)
+    base, best = median_and_best_ms(lambda: pufbx.anim_to_array(str(FBX), 0, resample_rate=24.0), 20)
     _row("pufbx.anim_to_array in this process (baseline)", base, best)
-    med_in, best = _time(lambda: load_fbx(FBX, isolate=False), 20)
+    med_in, best = median_and_best_ms(lambda: load_fbx(FBX, isolate=False), 20)
     _row("load_fbx(isolate=False)", med_in, best, base)
-    med, best = _time(lambda: load_fbx(FBX), 10)
+    med, best = median_and_best_ms(lambda: load_fbx(FBX), 10)
     _row("load_fbx (native parse in a child process)", med, best, base)
     print(
         f"  isolation overhead: +{med - med_in:.0f} ms per file (x{med / med_in:.1f} of the in-process load)"
@@ -88,12 +75,12 @@ def main() -> int:
 
     motion = _humanoid_motion(10_000)
     print(f"glTF write: {motion!r}")
-    raw, best = _time(lambda: (motion.local_rotations.astype(np.float32).tobytes(),
+    raw, best = median_and_best_ms(lambda: (motion.local_rotations.astype(np.float32).tobytes(),
                                motion.root_positions.astype(np.float32).tobytes()), 10)  # fmt: skip
     _row("float32 copy of the arrays (lower bound)", raw, best)
-    bvh, best = _time(lambda: dumps_bvh(motion), 3)
+    bvh, best = median_and_best_ms(lambda: dumps_bvh(motion), 3)
     _row("dumps_bvh (BVH text, baseline)", bvh, best)
-    med, best = _time(lambda: dumps_gltf(motion), 5)
+    med, best = median_and_best_ms(lambda: dumps_gltf(motion), 5)
     _row("dumps_gltf (.glb)", med, best, bvh)
     print(f"  {len(dumps_gltf(motion)) / 1e6:.2f} MB of .glb")
     return 0

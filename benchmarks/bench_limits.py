@@ -17,28 +17,16 @@ Baselines: one ``quat_multiply`` over the same array (plain numpy), and scipy's
 from __future__ import annotations
 
 import argparse
-import time
-from collections.abc import Callable
 
 import numpy as np
 from scipy.spatial.transform import Rotation
+from timing import best_of
 
 import motionsphere as ms
 from motionsphere.kinematics.limits import JointLimits
 from motionsphere.rotations import quat_multiply
 
 GOAL_US = 1.0
-
-
-def best_of(fn: Callable[[], object], repeat: int) -> float:
-    """Best wall time [s] of ``repeat`` calls (after one warm-up call)."""
-    fn()
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
 
 
 def random_rotations(shape: tuple[int, ...], seed: int = 0) -> np.ndarray:

@@ -23,28 +23,16 @@ import argparse
 import io
 import socket
 import tempfile
-import time
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+from timing import best_of
 
 import motionsphere as ms
 from motionsphere.sphere import render as R
 from motionsphere.sphere import render_html as H
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def best_of(fn: Callable[[], object], repeat: int) -> float:
-    """Best wall time [s] of ``repeat`` calls (after one warm-up call)."""
-    fn()
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
 
 
 def empty_png(width: float, height: float) -> bytes:

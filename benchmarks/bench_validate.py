@@ -33,11 +33,11 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 from scipy.spatial.transform import Rotation
+from timing import best_of
 
 import motionsphere as ms
 from motionsphere.sphere.trajectory import bone_axes
@@ -46,17 +46,6 @@ from motionsphere.sphere.validate import CHECKS, validate
 GOAL_MS = 100.0
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 DEFAULT_FILE = SHARED / "bvh-cmu" / "131_02.bvh"
-
-
-def best_of(fn: Callable[[], object], repeat: int) -> float:
-    """Best wall time [s] of ``repeat`` calls (after one warm-up call)."""
-    fn()
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
 
 
 def tiled(path: Path, frames: int) -> ms.Motion:

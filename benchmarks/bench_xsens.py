@@ -28,6 +28,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
+from timing import best_of
 
 from motionsphere.io.mvnx import MVN_PARENTS, MVN_SEGMENTS, load_mvnx
 from motionsphere.io.xsens_mt import load_mt, load_mt_export
@@ -50,15 +51,6 @@ EXTRA = {
     "jointAngleErgo": 36,
     "centerOfMass": 9,
 }
-
-
-def best(fn, repeat: int) -> float:
-    t_best = float("inf")
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        t_best = min(t_best, time.perf_counter() - t)
-    return t_best
 
 
 def peak_mib(fn) -> float:
@@ -84,14 +76,18 @@ def bench_mt(repeat: int) -> None:
     cols = {f: mt_columns(f) for f in files}
     rows = sum(1 for ln in big.read_text().splitlines() if ln and not ln.startswith("//")) - 1
     print(f"MT Manager export, largest file: {big.name} ({big.stat().st_size / 1e3:.0f} kB, {rows} rows)")
-    ours = best(lambda: load_mt(big), repeat)
-    lt = best(lambda: np.loadtxt(big, skiprows=6, delimiter="\t", usecols=cols[big]), repeat)
-    gt = best(lambda: np.genfromtxt(big, skip_header=6, delimiter="\t", usecols=cols[big]), repeat)
+    ours = best_of(lambda: load_mt(big), repeat, warmups=0)
+    lt = best_of(lambda: np.loadtxt(big, skiprows=6, delimiter="\t", usecols=cols[big]), repeat, warmups=0)
+    gt = best_of(
+        lambda: np.genfromtxt(big, skip_header=6, delimiter="\t", usecols=cols[big]), repeat, warmups=0
+    )
     print(f"  load_mt          {ours * 1e3:8.1f} ms")
     print(f"  np.loadtxt       {lt * 1e3:8.1f} ms   ratio ours/loadtxt    {ours / lt:5.2f}")
     print(f"  np.genfromtxt    {gt * 1e3:8.1f} ms   ratio ours/genfromtxt {ours / gt:5.2f}")
-    ours8 = best(lambda: load_mt_export(MT_DIR), repeat)
-    lt8 = best(lambda: [np.loadtxt(f, skiprows=6, delimiter="\t", usecols=cols[f]) for f in files], repeat)
+    ours8 = best_of(lambda: load_mt_export(MT_DIR), repeat, warmups=0)
+    lt8 = best_of(
+        lambda: [np.loadtxt(f, skiprows=6, delimiter="\t", usecols=cols[f]) for f in files], repeat, warmups=0
+    )
     m = load_mt_export(MT_DIR)
     print(f"MT Manager exports, all 8 combined ({m.num_frames} common frames, {m.num_joints} sensors)")
     print(f"  load_mt_export   {ours8 * 1e3:8.1f} ms")
@@ -163,9 +159,9 @@ def bench_mvnx(repeat: int, frames: int) -> None:
         m = load_mvnx(path)
         q, _ = naive_mvnx(path)
         assert m.num_frames == frames and np.allclose(m.global_rotations.reshape(frames, -1), q, atol=1e-5)
-        ours = best(lambda: load_mvnx(path), repeat)
-        et = best(lambda: ET.parse(path), repeat)
-        naive = best(lambda: naive_mvnx(path), repeat)
+        ours = best_of(lambda: load_mvnx(path), repeat, warmups=0)
+        et = best_of(lambda: ET.parse(path), repeat, warmups=0)
+        naive = best_of(lambda: naive_mvnx(path), repeat, warmups=0)
         mem = [
             peak_mib(lambda: load_mvnx(path)),
             peak_mib(lambda: ET.parse(path)),

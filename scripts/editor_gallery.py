@@ -10,7 +10,7 @@ matching tab of the control panel is opened and the page is captured.
 from __future__ import annotations
 
 import argparse
-import socket
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -18,26 +18,10 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"]
-VIEWPORT = {"width": 1280, "height": 800}
-# viser's notice of software WebGL covers the view until closed; it reads the renderer's name from
-# this extension, so without it the page draws the same and says nothing (as tests/browser/conftest.py)
-NO_RENDERER_NAME = """(() => {
-  for (const C of [window.WebGLRenderingContext, window.WebGL2RenderingContext]) {
-    if (!C) continue;
-    const get = C.prototype.getExtension;
-    C.prototype.getExtension = function (name) {
-      return name === "WEBGL_debug_renderer_info" ? null : get.call(this, name);
-    };
-  }
-})();"""
+sys.path.insert(0, str(ROOT / "tests"))
+from browser.headless import ARGS, CHROMIUM, NO_RENDERER_NAME, VIEWPORT, free_port  # noqa: E402
+
 SENSED = ROOT.parent / "shared" / "data" / "openia-unit-motions" / "right-arm" / "RHS_UM05.txt"
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def main() -> None:
@@ -54,7 +38,7 @@ def main() -> None:
     app = EditorApp(port=free_port(), autosave_dir=tmp / "autosave", export_dir=tmp, library=tmp / "lib.db")
     try:
         with sync_playwright() as p:
-            browser = p.chromium.launch(executable_path="/usr/bin/chromium", args=ARGS)
+            browser = p.chromium.launch(executable_path=str(CHROMIUM), args=ARGS)
             context = browser.new_context(viewport=VIEWPORT)
             context.add_init_script(NO_RENDERER_NAME)
             page = context.new_page()

@@ -147,22 +147,14 @@ def outputs() -> dict[str, np.ndarray]:
 
 
 def _variations(out: dict[str, np.ndarray]) -> None:
-    import yaml
+    """The first variations of ``benchmarks/bench_variations.py``'s sweep (its ``sweep_file``)."""
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from bench_variations import sweep_file
 
     from motionsphere.scenario.variations import generate_variations
 
     with tempfile.TemporaryDirectory() as tmp:
-        sweep = Path(tmp) / "bench.sweep.yaml"
-        sweep.write_text(yaml.safe_dump({
-            "format": "motionsphere-sweep", "seed": 11,
-            "scenario": str(ROOT / "tests" / "data" / "variations" / "hook_200.yaml"),
-            "parameters": {
-                "props.target.center.0": {"uniform": [0.80, 0.88]},
-                "props.target.center.2": {"jitter": 0.04},
-                "humanoid.height": {"uniform": [1.62, 1.88]},
-                "humanoid.variant": {"values": ["male", "female"]},
-            },
-        }))  # fmt: skip
+        sweep = sweep_file(Path(tmp))
         generate_variations(sweep, n=6, out_dir=Path(tmp) / "v", data_root=DATA / "openia-unit-motions",
                             executor="serial")  # fmt: skip
         for f in sorted((Path(tmp) / "v").rglob("*")):

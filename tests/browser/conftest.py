@@ -12,7 +12,6 @@ for a fixed time, so the tests pass on a loaded machine; each wait gives up afte
 from __future__ import annotations
 
 import re
-import socket
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -21,25 +20,11 @@ from typing import Any
 import numpy as np
 import pytest
 
-CHROMIUM = Path("/usr/bin/chromium")
-ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"]
-VIEWPORT = {"width": 1280, "height": 800}
+from .headless import ARGS, CHROMIUM, NO_RENDERER_NAME, VIEWPORT, free_port
+
 TIMEOUT = 90.0
 """Seconds any one wait may take: generous for a machine at a load of 10 on 2 cores (software
 WebGL), yet bounded, so that a test that cannot pass fails."""
-
-# viser tells a page rendering WebGL in software (SwiftShader here) so in a notification that stays
-# until closed, over the control panel; it reads the renderer's name from this extension, so
-# without it the page draws the same and says nothing
-_NO_RENDERER_NAME = """(() => {
-  for (const C of [window.WebGLRenderingContext, window.WebGL2RenderingContext]) {
-    if (!C) continue;
-    const get = C.prototype.getExtension;
-    C.prototype.getExtension = function (name) {
-      return name === "WEBGL_debug_renderer_info" ? null : get.call(this, name);
-    };
-  }
-})();"""
 
 
 def wait_until(cond: Callable[[], Any], timeout: float = TIMEOUT, what: str = "condition") -> Any:
@@ -51,12 +36,6 @@ def wait_until(cond: Callable[[], Any], timeout: float = TIMEOUT, what: str = "c
             return value
         time.sleep(0.05)
     pytest.fail(f"timed out after {timeout:g} s waiting for {what}")
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 @pytest.fixture(scope="module")
@@ -78,7 +57,7 @@ def editor(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Any]:
     from motionsphere.editor.app import EditorApp
 
     root = tmp_path_factory.mktemp("editor")
-    app = EditorApp(port=_free_port(), autosave_dir=root / "autosave", export_dir=root / "exports")
+    app = EditorApp(port=free_port(), autosave_dir=root / "autosave", export_dir=root / "exports")
     app.export_dir.mkdir()
     yield app
     app.stop()
@@ -93,7 +72,7 @@ class EditorPage:
         self.app = app
         self.context = context
         context.set_default_timeout(TIMEOUT * 1000)
-        context.add_init_script(_NO_RENDERER_NAME)
+        context.add_init_script(NO_RENDERER_NAME)
         self.page = context.new_page()
         self._marks = 0
         self.ui = self.open(self.page)
