@@ -38,7 +38,7 @@ from ..rotations import quat_apply, quat_conjugate, quat_multiply
 from ..skeleton import Skeleton
 from .asf import _NUM, AsfBone, AsfFile, _dfs, parse_asf
 from .bvh import UNITS
-from .registry import Format
+from .registry import Format, read_bytes
 
 if TYPE_CHECKING:
     from ..kinematics.limits import JointLimits
@@ -274,10 +274,8 @@ def _motion(values: NDArray, degrees: bool, asf: AsfFile, lay: _Layout) -> tuple
 
 
 def _read(path: Path) -> str:
-    try:
-        raw = path.read_bytes()
-    except OSError as e:
-        raise FormatError(f"cannot read: {e.strerror or e}", path=path) from None
+    """The text of an ASF or AMC file (UTF-8, else Latin-1); a file with a NUL byte is refused."""
+    raw = read_bytes(path)
     if b"\0" in raw:
         raise FormatError("binary data (NUL byte), not a text file", path=path,
                           line=raw.count(b"\n", 0, raw.index(b"\0")) + 1)  # fmt: skip

@@ -48,7 +48,7 @@ from ..errors import FormatError, MotionError, MotionValueError
 from ..motion import Motion
 from ..rotations import quat_wxyz_from_xyzw
 from .node_motion import bake_node_motion, dfs, sample_curve, trs_matrices, unique_names, up_to
-from .registry import Format
+from .registry import Format, read_bytes
 
 __all__ = ["FORMAT", "clip_names", "fbx_settings", "load_fbx"]
 
@@ -81,10 +81,7 @@ def fbx_settings(path: str | Path) -> dict[str, Any]:
         When the file is not FBX (binary or ASCII) or its binary records are corrupt.
     """
     path = Path(path)
-    try:
-        data = path.read_bytes()
-    except OSError as e:
-        raise FormatError(f"cannot read: {e.strerror or e}", path=path) from None
+    data = read_bytes(path)
     if data.startswith(_MAGIC):
         if len(data) < 27:
             raise FormatError("truncated FBX header", path=path)

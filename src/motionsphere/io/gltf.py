@@ -51,7 +51,7 @@ from ..rotations import (
     quat_xyzw_from_wxyz,
 )
 from .node_motion import ancestors, bake_node_motion, dfs, sample_curve, trs_matrices, unique_names, up_to
-from .registry import Format
+from .registry import Format, read_bytes
 
 __all__ = [
     "FORMAT",
@@ -94,10 +94,7 @@ class _File:
     def __init__(self, path: Path, external: bool = True) -> None:
         self.path, self._buffers, self.external = path, {}, external
         pygltflib = _lib()
-        try:
-            data = path.read_bytes()
-        except OSError as e:
-            raise FormatError(f"cannot read: {e.strerror or e}", path=path) from None
+        data = read_bytes(path)
         if not data.strip():
             raise FormatError("empty file", path=path)
         if data[:4] == b"glTF" and (size := int.from_bytes(data[8:12], "little")) > len(data):

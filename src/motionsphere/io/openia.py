@@ -60,7 +60,7 @@ from ..humanoid import humanoid
 from ..motion import Motion
 from ..rotations import check_quaternions, quat_apply, quat_conjugate, quat_multiply
 from ..skeleton import Skeleton
-from .registry import Format
+from .registry import Format, read_bytes
 from .registry import frame_tolerance as frame_tolerance_of
 
 __all__ = [
@@ -187,12 +187,8 @@ def load_openia(
         For an impossible option (``rows``, ``fps``, ``calibration_frame``, ``forward_axis``...).
     """
     p = Path(path)
-    try:
-        data = p.read_bytes()
-    except OSError as e:
-        raise FormatError(f"cannot read: {e.strerror or e}", path=p) from None
     return parse_openia(
-        data,
+        read_bytes(p),
         path=p,
         fps=fps,
         calibration_frame=calibration_frame,

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from ..errors import FileExists, MotionValueError
+from ..errors import FileExists, FormatError, MotionValueError
 
 if TYPE_CHECKING:
     from ..motion import Motion
@@ -25,6 +25,7 @@ __all__ = [
     "atomic_write",
     "check_options",
     "frame_tolerance",
+    "read_bytes",
     "sweep_stale_temps",
 ]
 
@@ -96,6 +97,14 @@ STALE_TEMP_SECONDS = 60.0
 _SWEEP_EVERY = 60.0  # [s] between sweeps of one folder by one process
 _swept: dict[str, float] = {}
 _swept_lock = threading.Lock()
+
+
+def read_bytes(path: Path) -> bytes:
+    """The bytes of the file at ``path``; a FormatError ``cannot read: <reason>`` naming it."""
+    try:
+        return path.read_bytes()
+    except OSError as e:
+        raise FormatError(f"cannot read: {e.strerror or e}", path=path) from None
 
 
 def atomic_write(path: str | Path, data: str | bytes, *, overwrite: bool = False) -> Path:

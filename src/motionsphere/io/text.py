@@ -39,7 +39,7 @@ from ..errors import FormatError, MotionValueError
 from ..motion import Motion
 from ..rotations import quat_apply, quat_conjugate, quat_multiply
 from ..skeleton import Skeleton
-from .registry import Format
+from .registry import Format, read_bytes
 
 __all__ = ["FORMAT", "FORMATS", "FORMAT_TSV", "MAGIC", "dumps_text", "load_text", "parse_text"]
 
@@ -129,11 +129,7 @@ def load_text(path: str | Path, *, fps: float | None = None) -> Motion:
         ``warnings``.
     """
     path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except OSError as e:
-        raise FormatError(f"cannot read: {e.strerror or e}", path=path) from None
-    return parse_text(raw, path=path, fps=fps)
+    return parse_text(read_bytes(path), path=path, fps=fps)
 
 
 def parse_text(text: str | bytes, *, path: str | Path | None = None, fps: float | None = None) -> Motion:

@@ -42,7 +42,7 @@ from ..humanoid import Humanoid, humanoid
 from ..motion import Motion
 from ..rotations import quat_apply, quat_conjugate, quat_multiply
 from ..skeleton import Skeleton
-from .registry import Format
+from .registry import Format, read_bytes
 from .xsens_text import (
     ORIENTATION_COLUMNS,
     Array,
@@ -98,12 +98,8 @@ def load_mt(
         For a bad option.
     """
     p = Path(path)
-    try:
-        data = p.read_bytes()
-    except OSError as e:
-        raise FormatError(f"cannot read: {e.strerror or e}", path=p) from None
     return parse_mt(
-        data,
+        read_bytes(p),
         path=p,
         calibration_frame=calibration_frame,
         gaps=gaps,
@@ -196,7 +192,7 @@ def load_mt_export(
     if not (skeleton is None or skeleton == "humanoid" or isinstance(skeleton, Humanoid)):
         raise MotionValueError(f'skeleton must be None, "humanoid" or a Humanoid, got {skeleton!r}')
     files = _collect(paths_or_folder)
-    sensors = [_parse_sensor(_read(f), f, None, gaps, max_gap, orientation, fps) for f in files]
+    sensors = [_parse_sensor(read_bytes(f), f, None, gaps, max_gap, orientation, fps) for f in files]
     mapping, used = _mapped_sensors(sensors, mapping)
     starts, lo, hi = _common_packets(used)
     raw = np.stack([s.quats[lo - a : hi - a + 1] for a, s in zip(starts, used, strict=True)], axis=1)
@@ -390,13 +386,6 @@ def _collect(paths_or_folder) -> list[Path]:
         if not f.is_file():
             raise FormatError("no such file" if not f.exists() else "not a file", path=f)
     return items
-
-
-def _read(f: Path) -> bytes:
-    try:
-        return f.read_bytes()
-    except OSError as e:
-        raise FormatError(f"cannot read: {e.strerror or e}", path=f) from None
 
 
 def _head(f: Path) -> bytes:
