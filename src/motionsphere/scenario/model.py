@@ -380,6 +380,14 @@ def _mapping(w: _Where, node: Any, name: str, parent: Any = None, key: Any = Non
     return node
 
 
+def _list(w: _Where, node: Mapping[str, Any], key: str, name: str, items: str) -> list[Any]:
+    """``node[key]`` as a list (empty when absent or null); ``items`` says what it lists in the error."""
+    value = node.get(key) or LineList()
+    if not isinstance(value, list):
+        raise w.error(f"must be a list of {items}", node, key, name)
+    return value
+
+
 def _known(w: _Where, node: Mapping[str, Any], allowed: Sequence[str], name: str) -> None:
     for k in node:
         if k not in allowed:
@@ -431,9 +439,7 @@ def parse_scenario(data: Any, *, source: str | Path | None = None) -> Scenario:
     if feet not in ("free", "fixed"):
         raise w.error(f"must be free or fixed, got {feet!r}", data, "feet", "feet")
 
-    snode = data.get("steps") or LineList()
-    if not isinstance(snode, list):
-        raise w.error("must be a list of steps", data, "steps", "steps")
+    snode = _list(w, data, "steps", "steps", "steps")
     steps = tuple(_step(w, snode, i, ids) for i in range(len(snode)))
     outputs = _outputs(w, data)
     touch, tol = _checks(w, data, ids)
@@ -513,9 +519,7 @@ def _props(w: _Where, data: Mapping[str, Any]) -> list[Any]:
     from ..constraints.props import check_props, prop_from_dict
 
     props = []
-    pnode = data.get("props") or LineList()
-    if not isinstance(pnode, list):
-        raise w.error("must be a list of props", data, "props", "props")
+    pnode = _list(w, data, "props", "props", "props")
     for i, p in enumerate(pnode):
         try:
             props.append(prop_from_dict(p))
@@ -530,9 +534,7 @@ def _props(w: _Where, data: Mapping[str, Any]) -> list[Any]:
 def _outputs(w: _Where, data: Mapping[str, Any]) -> list[Output]:
     """``outputs:``, each a path (its kind from the ending) or ``{path, kind}``."""
     outputs = []
-    onode = data.get("outputs") or LineList()
-    if not isinstance(onode, list):
-        raise w.error("must be a list of files", data, "outputs", "outputs")
+    onode = _list(w, data, "outputs", "outputs", "files")
     for i, o in enumerate(onode):
         f = f"outputs[{i}]"
         if isinstance(o, str):
@@ -554,9 +556,7 @@ def _checks(w: _Where, data: Mapping[str, Any], ids: list[str]) -> tuple[list[To
     chk = _mapping(w, data.get("checks"), "checks", data, "checks")
     _known(w, chk, ("touch", "tolerance"), "checks")
     touch = []
-    tnode = chk.get("touch") or LineList()
-    if not isinstance(tnode, list):
-        raise w.error("must be a list of {effector, target}", chk, "touch", "checks.touch")
+    tnode = _list(w, chk, "touch", "checks.touch", "{effector, target}")
     for i, t in enumerate(tnode):
         f = f"checks.touch[{i}]"
         t = _mapping(w, t, f, tnode, i)
