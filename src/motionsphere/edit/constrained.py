@@ -12,7 +12,7 @@ under the constraints when given ``props``.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -155,26 +155,33 @@ def rotate_joint_constrained(
             m, joint, dof, s[idx] * a, frames=idx, limits=limits, degrees=degrees, model=model
         )
 
-    pos = _positions(idx, motion.num_frames)
+    def on_rows(part: Motion, r: NDArray[np.int64], k: NDArray[np.int64], s: Array) -> Motion:
+        return rotate_joint(part, joint, dof, s * a[k], frames=r, limits=limits, degrees=degrees, model=model)
 
-    def rows(frames: NDArray[np.int64], s: Array) -> Motion:
-        part, k = motion[frames], pos[frames]
-        r = np.flatnonzero(k >= 0)
-        if not r.size:
-            return part
-        return rotate_joint(
-            part, joint, dof, s[r] * a[k[r]], frames=r, limits=limits, degrees=degrees, model=model
-        )
-
+    rows = _on_selected_rows(motion, idx, on_rows)
     kw = {"self_collision": self_collision, "ground": ground, "tol": tol, "allowance": allowance}
     return constrained(edit, motion, props=props, model=model, edit_rows=rows, **kw)
 
 
-def _positions(idx: NDArray[np.int64], num_frames: int) -> NDArray[np.int64]:
-    """Where each frame is in the selection ``idx`` (num_frames,), -1 for frames not in it."""
-    pos = np.full(num_frames, -1, dtype=np.int64)
+#: ``on_rows(part, r, k, s)``: the edit on the rows ``r`` (n,) of ``part`` that are selected frames,
+#: ``k`` (n,) their places in the selection and ``s`` (n,) their fractions; it returns ``part`` edited.
+_OnRows = Callable[[Motion, NDArray[np.int64], NDArray[np.int64], Array], Motion]
+
+
+def _on_selected_rows(
+    motion: Motion, idx: NDArray[np.int64], on_rows: _OnRows
+) -> Callable[[NDArray[np.int64], Array], Motion]:
+    """An edit on stacked rows (``edit_rows`` of :func:`constrained`): the rows ``motion[frames]``,
+    edited by ``on_rows`` where their frame is among the selected ``idx``, as they are elsewhere."""
+    pos = np.full(motion.num_frames, -1, dtype=np.int64)  # each frame's place in idx, -1 if not in it
     pos[idx] = np.arange(len(idx))
-    return pos
+
+    def rows(frames: NDArray[np.int64], s: Array) -> Motion:
+        part, k = motion[frames], pos[frames]
+        r = np.flatnonzero(k >= 0)
+        return on_rows(part, r, k[r], s[r]) if r.size else part
+
+    return rows
 
 
 def _inside(prop: Any, points: Array) -> NDArray[np.bool_]:
@@ -246,24 +253,18 @@ def reach_constrained(
             solved.append((s.copy(), hit))
         return out
 
-    pos = _positions(idx, motion.num_frames)
     pole = options.get("pole")
     poles = None if pole is None else np.broadcast_to(ik.as_points(pole, len(idx), "pole"), (len(idx), 3))
 
     full = np.zeros(len(idx), dtype=bool)  # the reached flags of the full edit (s = 1), per selected frame
     full_known = np.zeros(len(idx), dtype=bool)
 
-    def rows(frames: NDArray[np.int64], s: Array) -> Motion:
-        part, k = motion[frames], pos[frames]
-        r = np.flatnonzero(k >= 0)
-        if not r.size:
-            return part
-        kr = k[r]
-        opts = options if poles is None else {**options, "pole": poles[kr]}
-        goal = cur[kr] + s[r, None] * (tgt[kr] - cur[kr])
+    def on_rows(part: Motion, r: NDArray[np.int64], k: NDArray[np.int64], s: Array) -> Motion:
+        opts = options if poles is None else {**options, "pole": poles[k]}
+        goal = cur[k] + s[:, None] * (tgt[k] - cur[k])
         out, hit = ik.reach(part, effector, goal, frames=r, model=model, **opts)
-        one = s[r] == 1.0
-        full[kr[one]], full_known[kr[one]] = hit[one], True
+        one = s == 1.0
+        full[k[one]], full_known[k[one]] = hit[one], True
         return out
 
     out, rep = constrained(
@@ -276,7 +277,7 @@ def reach_constrained(
         tol=stop_tol,
         allowance=allowance,
         contact_tol=contact_tol,
-        edit_rows=rows,
+        edit_rows=_on_selected_rows(motion, idx, on_rows),
     )
     reached = next((hit for s, hit in solved if np.array_equal(s, rep.fraction)), None)
     if reached is None and full_known[~rep.stopped[idx]].all():
@@ -372,13 +373,10 @@ def displace_constrained(
     def edit(m: Motion, s: Array) -> Motion:
         return layered(m, idx, idx, w * s[idx])
 
-    at = _positions(idx, motion.num_frames)
+    def on_rows(part: Motion, r: NDArray[np.int64], k: NDArray[np.int64], s: Array) -> Motion:
+        return layered(part, r, idx[k], w[k] * s)
 
-    def rows(frames: NDArray[np.int64], s: Array) -> Motion:
-        part, k = motion[frames], at[frames]
-        r = np.flatnonzero(k >= 0)
-        return layered(part, r, frames[r], w[k[r]] * s[r]) if r.size else part
-
+    rows = _on_selected_rows(motion, idx, on_rows)
     kw = {"self_collision": self_collision, "ground": ground, "tol": tol, "allowance": allowance}
     return constrained(edit, motion, props=props, model=model, edit_rows=rows, **kw)
 
