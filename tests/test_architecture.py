@@ -36,21 +36,7 @@ PENDING_MODULES = {
         )
     },
 }
-PENDING_FUNCTIONS = {
-    **{
-        f: "#17: in progress"
-        for f in (
-            "io/asfamc.py:parse_asf",
-            "io/bvh.py:_parse_hierarchy",
-            "io/bvh_write.py:dumps_bvh",
-            "io/fbx.py:load_fbx",
-            "io/openia.py:_parse_table",
-            "io/xsens_mt.py:load_mt_export",
-            "scenario/variations/run.py:generate_variations",
-        )
-    },
-    "scenario/model.py:parse_scenario": "#15's follow-up works in scenario/model.py",
-}
+PENDING_FUNCTIONS: dict[str, str] = {}
 
 
 def _modules() -> list[Path]:

@@ -27,7 +27,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from itertools import chain
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -36,8 +36,9 @@ from ..errors import FormatError, MotionValueError, OptionHint
 from ..motion import Motion
 from ..rotations import quat_apply, quat_conjugate, quat_multiply
 from ..skeleton import Skeleton
+from .asf import _NUM, AsfBone, AsfFile, _dfs, parse_asf
 from .bvh import UNITS
-from .registry import Format
+from .registry import Format, read_bytes
 
 if TYPE_CHECKING:
     from ..kinematics.limits import JointLimits
@@ -47,255 +48,8 @@ __all__ = ["FORMAT", "AsfBone", "AsfFile", "asf_dof_rotations", "asf_limits", "a
 
 #: CMU's capture rate, assumed when ``fps`` is not given (AMC files store none).
 DEFAULT_FPS = 120.0
-_NUM = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?\Z", re.ASCII)
-_INF = re.compile(r"[+-]?inf(?:inity)?\Z", re.IGNORECASE)
-_LIMIT = re.compile(r"\(\s*(\S+)\s+(\S+)\s*\)")
 _FRAME_LINE = re.compile(r"^[ \t]*[0-9]+[ \t]*$", re.MULTILINE)
-_ROT_DOF = ("rx", "ry", "rz")
-_ROOT_CHANNELS = {"TX", "TY", "TZ", "RX", "RY", "RZ"}
-_BONE_KEYS = {"id", "name", "direction", "length", "axis", "dof", "limits", "bodymass", "cofmass"}
 _UP_TO_Z = np.array([math.sqrt(0.5), math.sqrt(0.5), 0.0, 0.0])  # Rx(+90°): file y -> world z
-
-
-@dataclass(frozen=True)
-class AsfBone:
-    """One ``begin … end`` block of ``:bonedata``, as in the file (its units, axes and angle unit)."""
-
-    name: str
-    id: str | None
-    direction: tuple[float, float, float]
-    length: float
-    axis: tuple[float, float, float]
-    axis_order: str
-    dof: tuple[str, ...]
-    limits: tuple[tuple[float, float], ...]
-    line: int
-
-
-@dataclass(frozen=True)
-class AsfFile:
-    """A parsed ASF: units, root, bones, ``hierarchy`` (parent -> children, file order), warnings."""
-
-    name: str
-    length_scale: float
-    angle_unit: str
-    root_order: tuple[str, ...]
-    root_axis: str
-    root_position: tuple[float, float, float]
-    root_orientation: tuple[float, float, float]
-    bones: tuple[AsfBone, ...]
-    hierarchy: Mapping[str, tuple[str, ...]]
-    warnings: tuple[str, ...]
-    path: str | None = None
-
-
-# --- ASF ------------------------------------------------------------------------------------------
-
-
-def parse_asf(text: str, *, path: str | Path | None = None) -> AsfFile:
-    """Parse the text of an ASF file; ``path`` only names it in messages. Raises FormatError."""
-    lines = text.lstrip("\ufeff").replace("\r\n", "\n").replace("\r", "\n").split("\n")
-    warns: list[str] = []
-    info: dict[str, Any] = {"name": "", "length": 1.0, "angle": "deg", "order": None, "axis": "XYZ",
-                            "position": (0.0, 0.0, 0.0), "orientation": (0.0, 0.0, 0.0)}  # fmt: skip
-    bones: list[dict[str, Any]] = []
-    hierarchy: dict[str, tuple[str, ...]] = {}
-    hier_lines: dict[str, int] = {}
-    section, bone, hier, seen = None, None, "none", set()
-
-    def err(reason: str, field: str | None = None) -> FormatError:
-        return FormatError(reason, path=path, line=i, field=field)
-
-    def num(tok: str, what: str, allow_inf: bool = False) -> float:
-        if (_NUM.match(tok) and math.isfinite(float(tok))) or (allow_inf and _INF.match(tok)):
-            return float(tok)
-        raise err(f"{what} is not a finite number: {tok[:40]!r}", what)
-
-    def nums(toks: list[str], n: int, what: str) -> tuple[float, ...]:
-        if len(toks) != n:
-            raise err(f"{what} needs {n} numbers, got {len(toks)}", what)
-        return tuple(num(t, what) for t in toks)
-
-    for i, raw in enumerate(lines, start=1):
-        s = raw.split("#", 1)[0].strip()
-        if not s:
-            continue
-        if "\0" in s:
-            raise err("binary data (NUL byte), not an ASF text file")
-        toks = s.split()
-        key = toks[0].lower()
-        if key.startswith(":"):
-            if bone is not None:
-                raise err(f"{toks[0]} inside the bone block of line {bone['line']} ('end' missing)")
-            if key in seen and key != ":documentation":
-                raise err(f"a second {toks[0]} section")
-            section = key
-            seen.add(key)
-            if key == ":name":
-                info["name"] = s[len(toks[0]) :].strip()
-            elif key not in (":version", ":units", ":documentation", ":root", ":bonedata", ":hierarchy"):
-                warns.append(f"line {i}: unknown section {toks[0]} ignored")
-        elif section is None:
-            raise err(f"an ASF file starts with a ':' section keyword, found {s[:40]!r}")
-        elif section == ":units":
-            if key == "length" and len(toks) == 2:
-                info["length"] = num(toks[1], "length")
-                if info["length"] <= 0:
-                    raise err("units length must be positive", "length")
-            elif key == "angle" and len(toks) == 2 and toks[1].lower() in ("deg", "rad"):
-                info["angle"] = toks[1].lower()
-            elif key == "angle":
-                raise err(f"angle unit must be deg or rad, got {s[5:].strip()[:20]!r}", "angle")
-            elif key != "mass":
-                warns.append(f"line {i}: unknown :units entry {s[:40]!r} ignored")
-        elif section == ":root":
-            if key == "order":
-                order = tuple(t.upper() for t in toks[1:])
-                if not order or not set(order) <= _ROOT_CHANNELS or len(set(order)) != len(order):
-                    raise err(f"root order must list distinct TX TY TZ RX RY RZ, got {s[6:].strip()!r}", key)
-                info["order"] = order
-            elif key == "axis":
-                info["axis"] = _order(toks[1:], path, i)
-            elif key in ("position", "orientation"):
-                info[key] = nums(toks[1:], 3, key)
-            else:
-                warns.append(f"line {i}: unknown :root entry {s[:40]!r} ignored")
-        elif section == ":bonedata":
-            if key in ("begin", "end") and len(toks) == 1:
-                if (bone is None) == (key == "end"):
-                    raise err(f"'{key}' " + ("without 'begin'" if key == "end" else
-                              f"inside the bone block of line {bone['line']}"))  # fmt: skip
-                if key == "end":
-                    bones.append(_finish_bone(bone, i, path, warns))
-                bone = {"line": i, "limits": []} if key == "begin" else None
-            elif bone is None:
-                raise err(f"bone data outside a begin … end block: {s[:40]!r}")
-            elif key == "limits" or key.startswith("("):
-                rest = s[6:] if key == "limits" else s
-                pairs = _LIMIT.findall(rest)
-                if not pairs or _LIMIT.sub("", rest).strip():
-                    raise err(f"limits are '(lo hi)' pairs, got {rest.strip()[:40]!r}", "limits")
-                for lo, hi in pairs:
-                    if num(lo, "limits", True) > num(hi, "limits", True):
-                        raise err(f"limit ({lo} {hi}) has lo > hi", "limits")
-                    bone["limits"].append((float(lo), float(hi), i))
-            elif key in _BONE_KEYS and key in bone:
-                raise err(f"a second '{key}' in the bone block of line {bone['line']}", key)
-            elif key == "name" or key == "id":
-                if len(toks) != 2:
-                    raise err(f"{key} is one word", key)
-                bone[key] = toks[1]
-            elif key == "direction":
-                bone[key] = nums(toks[1:], 3, key)
-            elif key == "axis":
-                bone[key], bone["axis_order"] = nums(toks[1:4], 3, key), _order(toks[4:], path, i)
-            elif key == "length":
-                bone["length"] = nums(toks[1:], 1, key)[0]
-                if bone["length"] < 0:
-                    raise err("length must not be negative", key)
-            elif key == "dof":
-                dof = tuple(t.lower() for t in toks[1:])
-                if not set(dof) <= set(_ROT_DOF) or len(set(dof)) != len(dof):
-                    raise err(f"dof must be distinct rx ry rz (translation and length dof tx ty tz l are "
-                              f"not supported), got {s[3:].strip()[:40]!r}", key)  # fmt: skip
-                bone["dof"] = dof
-            elif key not in _BONE_KEYS:
-                warns.append(f"line {i}: unknown bone entry {s[:40]!r} ignored")
-        elif section == ":hierarchy":
-            if (key, hier) in (("begin", "none"), ("end", "open")):
-                hier = "open" if key == "begin" else "closed"
-            elif hier != "open":
-                raise err(f"hierarchy lines go between 'begin' and 'end', found {s[:40]!r}")
-            elif toks[0] in hierarchy:
-                raise err(f"{toks[0]!r} is listed as a parent twice (first at line {hier_lines[toks[0]]})")
-            else:
-                hierarchy[toks[0]], hier_lines[toks[0]] = tuple(toks[1:]), i
-    i = len(lines)
-    if bone is not None:
-        raise err(f"the file ends inside the bone block of line {bone['line']} ('end' missing)")
-    if hier != "closed":
-        raise err("no :hierarchy section" if hier == "none" else "the :hierarchy section has no 'end'")
-    if info["order"] is None:
-        info["order"] = ("TX", "TY", "TZ", "RX", "RY", "RZ")
-        warns.append("the :root section has no order; assumed TX TY TZ RX RY RZ")
-    parsed = tuple(
-        AsfBone(b["name"], b.get("id"), b["direction"], b["length"], b["axis"], b["axis_order"], b["dof"],
-                tuple(b["limits"]), b["line"])
-        for b in bones
-    )  # fmt: skip
-    _check_hierarchy(parsed, hierarchy, hier_lines, path)
-    return AsfFile(info["name"], info["length"], info["angle"], info["order"], info["axis"], info["position"],
-                   info["orientation"], parsed, hierarchy, tuple(warns),
-                   None if path is None else str(path))  # fmt: skip
-
-
-def _order(toks: list[str], path, i: int) -> str:
-    if len(toks) != 1 or sorted(toks[0].upper()) != ["X", "Y", "Z"]:
-        raise FormatError(f"expected an axis order such as XYZ, got {' '.join(toks)!r}", path=path, line=i)
-    return toks[0].upper()
-
-
-def _finish_bone(b: dict[str, Any], i: int, path, warns: list[str]) -> dict[str, Any]:
-    for key in ("name", "direction", "length"):
-        if key not in b:
-            raise FormatError(f"the bone block of line {b['line']} has no {key}", path=path, line=i,
-                              field=key)  # fmt: skip
-    name, norm = b["name"], math.sqrt(sum(c * c for c in b["direction"]))
-    if name.lower() == "root" or norm < 1e-12:
-        what = "cannot be called 'root'" if norm >= 1e-12 else f"{name!r} has a zero direction"
-        raise FormatError(f"a bone {what}", path=path, line=b["line"])
-    if abs(norm - 1.0) > 1e-3:
-        warns.append(f"bone {name!r}: direction of length {norm:.6g} normalised")
-    b["direction"] = tuple(c / norm for c in b["direction"])
-    if "axis" not in b:
-        b["axis"], b["axis_order"] = (0.0, 0.0, 0.0), "XYZ"
-        warns.append(f"bone {name!r} has no axis; assumed 0 0 0 XYZ")
-    b.setdefault("dof", ())
-    if not b["limits"]:
-        b["limits"] = [(-math.inf, math.inf, i)] * len(b["dof"])
-    if len(b["limits"]) != len(b["dof"]):
-        raise FormatError(f"bone {name!r} has {len(b['dof'])} dof but {len(b['limits'])} limits",
-                          path=path, line=b["limits"][-1][2], field="limits")  # fmt: skip
-    b["limits"] = [(lo, hi) for lo, hi, _ in b["limits"]]
-    return b
-
-
-def _check_hierarchy(bones, hierarchy, hier_lines, path) -> None:
-    names: dict[str, AsfBone] = {}
-    for b in bones:
-        if b.name in names:
-            raise FormatError(f"bone {b.name!r} is defined twice", path=path, line=b.line, field="name")
-        names[b.name] = b
-    parent_of: dict[str, str] = {}
-    for parent, kids in hierarchy.items():
-        if parent in kids:
-            raise FormatError(f"bone {parent!r} is listed as its own child in :hierarchy", path=path,
-                              line=hier_lines[parent])  # fmt: skip
-        for k in (parent, *kids):
-            if k not in names and (k != "root" or k in kids):
-                raise FormatError(f"unknown bone {k!r} in :hierarchy", path=path, line=hier_lines[parent])
-            if k in parent_of and k != parent:
-                raise FormatError(f"bone {k!r} has two parents ({parent_of[k]!r} and {parent!r})",
-                                  path=path, line=hier_lines[parent])  # fmt: skip
-        parent_of.update((k, parent) for k in kids)
-    missing = set(names) - set(_dfs(hierarchy))
-    if missing:
-        b = min((names[n] for n in missing), key=lambda b: b.line)
-        raise FormatError(f"bone {b.name!r} is not connected to the root in :hierarchy", path=path,
-                          line=b.line)  # fmt: skip
-
-
-def _dfs(hierarchy: Mapping[str, tuple[str, ...]]) -> list[str]:
-    """Bones depth first from the root, each once (a cycle cannot make it loop)."""
-    order, stack, seen = [], ["root"], set()
-    while stack:
-        n = stack.pop()
-        if n in seen:
-            continue
-        seen.add(n)
-        order.append(n)
-        stack.extend(reversed(hierarchy.get(n, ())))
-    return order
 
 
 # --- the skeleton ---------------------------------------------------------------------------------
@@ -520,10 +274,8 @@ def _motion(values: NDArray, degrees: bool, asf: AsfFile, lay: _Layout) -> tuple
 
 
 def _read(path: Path) -> str:
-    try:
-        raw = path.read_bytes()
-    except OSError as e:
-        raise FormatError(f"cannot read: {e.strerror or e}", path=path) from None
+    """The text of an ASF or AMC file (UTF-8, else Latin-1); a file with a NUL byte is refused."""
+    raw = read_bytes(path)
     if b"\0" in raw:
         raise FormatError("binary data (NUL byte), not a text file", path=path,
                           line=raw.count(b"\n", 0, raw.index(b"\0")) + 1)  # fmt: skip
