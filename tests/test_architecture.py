@@ -29,13 +29,7 @@ MAX_FUNCTION_LINES = 120
 
 #: Modules and functions other issues are reworking now, over the limits until their work lands
 #: (each entry must still be over its limit: the list cannot go stale).
-PENDING_MODULES = {
-    **{
-        m: "#17: in progress"
-        for m in (
-        )
-    },
-}
+PENDING_MODULES: dict[str, str] = {}
 PENDING_FUNCTIONS: dict[str, str] = {}
 
 
