@@ -6,19 +6,22 @@ fits one :class:`~motionsphere.kinematics.calibration.Calibration` over every re
 in it (cached per state of the folder). A **calibration file** is the JSON form of a Calibration
 (:func:`save_calibration`, written atomically; :func:`load_calibration`). Importing this module (which
 :mod:`motionsphere.io` does) installs these as the kinematics layer's
-:func:`~motionsphere.kinematics.calibration_value.calibration_files`.
+:func:`~motionsphere.kinematics.calibration_port.calibration_files`.
 """
 
 from __future__ import annotations
 
-import json
 import warnings
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .._cache import memoized
 from ..errors import FileExists, FormatError, MotionValueError
-from ..kinematics.calibration_value import Calibration, CalibrationFiles, install_calibration_files
+from ..kinematics.calibration_port import CalibrationFiles, install_calibration_files
 from .registry import atomic_write
+
+if TYPE_CHECKING:
+    from ..kinematics.calibration_value import Calibration
 
 __all__ = ["load_calibration", "save_calibration", "session_calibration", "session_members"]
 
@@ -69,6 +72,10 @@ def _session_calibration(folder: str, key: tuple) -> Calibration:
 def load_calibration(path: str | Path) -> Calibration:
     """Read a calibration written by :meth:`Calibration.save` (JSON); FormatError naming the file,
     line and field on bad input."""
+    import json  # on use, as the Calibration value: installing these costs the import nothing
+
+    from ..kinematics.calibration_value import Calibration
+
     p = Path(path)
     try:
         text = p.read_text("utf-8")
@@ -88,6 +95,8 @@ def load_calibration(path: str | Path) -> Calibration:
 
 def save_calibration(calibration: Calibration, path: str | Path, *, overwrite: bool = False) -> Path:
     """Write a calibration as JSON (atomically; an existing file only with ``overwrite``)."""
+    import json
+
     p = Path(path)
     if p.exists() and not overwrite:
         raise FileExists(f"{p} exists; pass overwrite=True (--overwrite) to replace it")

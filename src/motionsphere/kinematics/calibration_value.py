@@ -1,10 +1,10 @@
 """The hinge calibration as a value: :class:`Calibration` (what to turn, per limb, and the fits it comes
-from), its JSON form, and how the files holding it are read (:class:`CalibrationFiles`, installed by
-:mod:`motionsphere.io.calibration_files`: reading and writing files is the io layer's)."""
+from) and its JSON form; :meth:`Calibration.save` writes it through the io layer's
+:mod:`~motionsphere.kinematics.calibration_port`."""
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
@@ -12,7 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import MotionError, MotionValueError
+from ..errors import MotionValueError
+from .calibration_port import CalibrationFiles, calibration_files, install_calibration_files
 from .hinge_fit import LIMBS, HingeFit, angle_deg, limb_name, number, wrap_deg
 
 __all__ = [
@@ -241,47 +242,3 @@ def floor_text(floor_m: float) -> str:
     """How far the standing feet were from the ground, and what it did to the root."""
     where, how = ("above", "lowered") if floor_m >= 0 else ("below", "raised")
     return f"the feet stood {100 * abs(floor_m):.1f} cm {where} the ground: the root {how} by that"
-
-
-# --- the files (installed by motionsphere.io) ---------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class CalibrationFiles:
-    """How session folders and calibration files are read and written.
-
-    ``kinematics`` is below ``io`` in the layer order, so it does not read files:
-    :mod:`motionsphere.io.calibration_files` installs these when :mod:`motionsphere.io` is imported
-    (importing any part of motionsphere imports it).
-
-    Attributes
-    ----------
-    members : callable (folder, fmt=None) -> list of Path
-        The recordings of a session folder.
-    session : callable (folder, *, fmt=None) -> Calibration
-        The calibration of a session folder, fitted once per state of the folder.
-    load : callable (path) -> Calibration
-        A calibration file (JSON); FormatError naming the file, line and field.
-    save : callable (calibration, path, *, overwrite=False) -> Path
-        Writes a calibration file, atomically; FileExists unless ``overwrite``.
-    """
-
-    members: Callable[..., list[Path]]
-    session: Callable[..., Calibration]
-    load: Callable[[str | Path], Calibration]
-    save: Callable[..., Path]
-
-
-_FILES: list[CalibrationFiles] = []
-
-
-def install_calibration_files(files: CalibrationFiles) -> None:
-    """Make ``files`` the way session folders and calibration files are read (the io layer calls it)."""
-    _FILES[:] = [files]
-
-
-def calibration_files() -> CalibrationFiles:
-    """The installed :class:`CalibrationFiles`; MotionError when none is (motionsphere.io not imported)."""
-    if not _FILES:
-        raise MotionError("no calibration file reader: import motionsphere.io (it installs it)")
-    return _FILES[0]
