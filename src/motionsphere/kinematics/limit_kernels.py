@@ -318,14 +318,20 @@ def _kernel_hinge(w, x, y, z, P: _HingeParams, want_violation):
     return out, (np.where(inside, 0.0, angle) if want_violation else None)
 
 
-def _cone_chart(w, x, y, z, P: _ConeParams):
-    """Swing chart point (θ1, θ2), swing angle α, |v⊥| and twist φ of rotations (any sign)."""
+def _cone_axes(w, x, y, z, P: _ConeParams):
+    """Rotations (any sign) on the cone's axes, the sign taken so that w >= 0: ``(w, v1, v2, p)``,
+    ``v1``, ``v2`` the vector part along the swing axes ``a1``, ``a2`` and ``p`` along the bone ``b``."""
     (a1x, a1y, a1z), (a2x, a2y, a2z), (bx, by, bz) = P.a1, P.a2, P.b
     s = np.where(w < 0.0, -1.0, 1.0)
-    w = w * s
     v1 = (x * a1x + y * a1y + z * a1z) * s
     v2 = (x * a2x + y * a2y + z * a2z) * s
     p = (x * bx + y * by + z * bz) * s
+    return w * s, v1, v2, p
+
+
+def _cone_chart(w, x, y, z, P: _ConeParams):
+    """Swing chart point (θ1, θ2), swing angle α, |v⊥| and twist φ of rotations (any sign)."""
+    w, v1, v2, p = _cone_axes(w, x, y, z, P)
     n = np.hypot(w, p)  # |twist| before normalising; 0 at a swing of π
     sv = np.hypot(v1, v2)  # |swing vector| = sin(α/2)
     alpha = 2.0 * np.arctan2(sv, n)
@@ -521,12 +527,7 @@ def _cone_quick(w, x, y, z, P: _ConeParams) -> tuple[NDArray[np.bool_], NDArray[
         return None
     free_twist, c_in, s_in, c_reg, s_reg, c_tlo, s_tlo, c_thi, s_thi, c_olo, s_olo, c_ohi, s_ohi = K
     shape = np.shape(w)
-    (a1x, a1y, a1z), (a2x, a2y, a2z), (bx, by, bz) = P.a1, P.a2, P.b
-    sign = np.where(w < 0.0, -1.0, 1.0)
-    wa = w * sign
-    v1 = (x * a1x + y * a1y + z * a1z) * sign
-    v2 = (x * a2x + y * a2y + z * a2z) * sign
-    p = (x * bx + y * by + z * bz) * sign
+    wa, v1, v2, p = _cone_axes(w, x, y, z, P)
     sv = np.sqrt(v1 * v1 + v2 * v2)
     n = np.sqrt(wa * wa + p * p)
     # swing α = 2·atan2(sv, n): inside the inner circle, regular (away from π)

@@ -206,12 +206,11 @@ def find_jumps(
         mask = np.logical_or.reduce([m for m, _, _ in parts])
         t = np.concatenate([t for _, t, _ in parts])
         angles = np.concatenate([a for _, _, a in parts])
-        order = np.argsort(t, kind="stable")
-        t, keep = np.unique(t[order], return_index=True)
+        t, first = np.unique(t, return_index=True)  # a frame both checks found: its first angle
         frames = np.flatnonzero(mask)
         edges = np.flatnonzero(np.diff(np.concatenate(([0], mask.view(np.int8), [0]))))
         runs = [(int(s), int(e)) for s, e in zip(edges[::2], edges[1::2], strict=True)]
-        out[names[j]] = BoneJumps(frames.astype(np.int64), runs, t.astype(np.int64), angles[order][keep])
+        out[names[j]] = BoneJumps(frames.astype(np.int64), runs, t.astype(np.int64), angles[first])
     return out
 
 
