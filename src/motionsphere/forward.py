@@ -1,14 +1,22 @@
-"""Forward kinematics, vectorised over frames: one Python loop over the depths of the hierarchy, numpy over
-frames and the joints of one depth."""
+"""Forward kinematics, vectorised over frames: one Python step per joint (in topological order), numpy over
+the frames, every product written in place into the result."""
 
 from __future__ import annotations
 
-import numpy as np
-from numpy.typing import NDArray
+from typing import TYPE_CHECKING
 
-from ._cache import memoized
+import numpy as np
+
+if TYPE_CHECKING:
+    from numpy.typing import NDArray
 
 __all__ = ["forward_kinematics", "rotate_component_major"]
+
+#: Frames taken together: the scratch rows of one step hold this many floats (9 rows, 4.7 MB at most),
+#: whatever the motion's length.
+CHUNK_FRAMES = 1 << 16
+
+_mul, _add, _sub = np.multiply, np.add, np.subtract
 
 
 def forward_kinematics(
@@ -38,89 +46,88 @@ def forward_kinematics(
     -------
     global_rotations : ndarray, shape (F, J, 4)
     global_positions : ndarray, shape (F, J, 3) [m]
+        Views of component-major buffers (4, J, F) and (3, J, F): every component of every joint is one
+        contiguous row, which is what the elementwise products run fastest on.
     """
+    local_rotations = np.asarray(local_rotations)
     n_frames, n_joints = local_rotations.shape[:2]
-    # component-major buffers (4, J, F) and (3, J, F): every component of every joint is one
-    # contiguous row, which is what the elementwise products below run fastest on. The joints of
-    # one depth in the hierarchy are computed together (a few levels instead of one step per joint).
+    rest = np.asarray(offsets, dtype=np.float64)
+    moved = None if joint_translations is None else np.asarray(joint_translations)
     g_rot = np.empty((4, n_joints, n_frames))
     g_pos = np.empty((3, n_joints, n_frames))
-    local_rotations = np.asarray(local_rotations)
-    rest = np.asarray(offsets, dtype=np.float64).T[:, :, None]  # (3, J, 1)
-
-    def q(joints: NDArray[np.int64]) -> NDArray[np.float64]:  # (4, n, F), only these joints copied
-        return np.ascontiguousarray(local_rotations[:, joints].transpose(2, 1, 0))
-
-    def t(joints: NDArray[np.int64]) -> NDArray[np.float64]:  # (3, n, F) or (3, n, 1)
-        if joint_translations is None:
-            return rest[:, joints]
-        return np.ascontiguousarray(np.asarray(joint_translations)[:, joints].transpose(2, 1, 0))
-
-    roots, levels = _levels(tuple(int(p) for p in parents))
-    g_rot[:, roots] = q(roots)
-    g_pos[:, roots] = t(roots)
-    if root_positions is not None and parents[0] < 0:
-        g_pos[:, 0] = root_positions.T
-    # a level's temporaries are ~21 floats per joint and frame: long motions take a level in parts,
-    # so the peak memory stays that of the result (not of a wide level's copies)
-    per_part = max(1, _TEMP_BUDGET_BYTES // (21 * 8 * max(n_frames, 1)))
-    for joints, par in _parts(levels, per_part):
-        parent_rot = g_rot[:, par]
-        rot = np.empty((4, joints.size, n_frames))
-        pos = np.empty((3, joints.size, n_frames))
-        _compose(parent_rot, q(joints), rot)
-        rotate_component_major(parent_rot, t(joints), pos)
-        pos += g_pos[:, par]
-        g_rot[:, joints] = rot
-        g_pos[:, joints] = pos
+    # each joint's products are written into its rows of the result through a few scratch rows
+    # reused by every joint: no temporary the size of the motion, and no copy of the result
+    scratch = np.empty((9, min(n_frames, CHUNK_FRAMES)))
+    for start in range(0, n_frames, CHUNK_FRAMES):
+        f = slice(start, min(n_frames, start + CHUNK_FRAMES))
+        rows = scratch[:, : f.stop - f.start]
+        local = rows[:4]  # the joint's local rotation, component-major
+        for j, p in enumerate(parents):
+            t = rest[j][:, None] if moved is None else moved[f, j].T  # (3, 1) or (3, n)
+            if p < 0:
+                g_rot[:, j, f] = local_rotations[f, j].T
+                g_pos[:, j, f] = root_positions[f].T if j == 0 and root_positions is not None else t
+                continue
+            np.copyto(local, local_rotations[f, j].T)
+            parent_rot = g_rot[:, p, f]
+            _compose_into(parent_rot, local, g_rot[:, j, f], rows[4])
+            pos = g_pos[:, j, f]
+            _rotate_into(parent_rot, t, pos, rows[4:])
+            _add(pos, g_pos[:, p, f], out=pos)
     # (F, J, ·) views of the buffers: a copy would double the peak memory and the time
     return g_rot.transpose(2, 1, 0), g_pos.transpose(2, 1, 0)
 
 
-_TEMP_BUDGET_BYTES = 16 * 2**20
-
-
-def _parts(levels, size: int):
-    """Each level's (joints, parents) in parts of at most ``size`` joints."""
-    for joints, par in levels:
-        for i in range(0, joints.size, size):
-            yield joints[i : i + size], par[i : i + size]
-
-
-@memoized(64)
-def _levels(
-    parents: tuple[int, ...],
-) -> tuple[NDArray[np.int64], list[tuple[NDArray[np.int64], NDArray[np.int64]]]]:
-    """The roots, and per depth below them the joints and their parents (topological order)."""
-    depth = np.zeros(len(parents), dtype=np.int64)
-    for j, p in enumerate(parents):
-        depth[j] = 0 if p < 0 else depth[p] + 1
-    par = np.asarray(parents, dtype=np.int64)
-    levels = []
-    for d in range(1, int(depth.max(initial=0)) + 1):
-        joints = np.flatnonzero(depth == d)
-        levels.append((joints, par[joints]))
-    return np.flatnonzero(depth == 0), levels
-
-
-def _compose(a: NDArray[np.float64], b: NDArray[np.float64], out: NDArray[np.float64]) -> None:
-    """Hamilton product of component-major quaternions (4, ...) into ``out`` (4, ...)."""
+def _compose_into(a: NDArray[np.float64], b: NDArray[np.float64], out: NDArray[np.float64],
+                  tmp: NDArray[np.float64]) -> None:  # fmt: skip
+    """Hamilton product ``a ⊗ b`` of component-major quaternions (4, ...) into ``out`` (4, ...), through
+    the scratch ``tmp`` (...); ``out`` may be neither ``a`` nor ``b``. Each component is the sum, left to
+    right, of ``aw bw - ax bx - ay by - az bz`` and its like."""
     aw, ax, ay, az = a
     bw, bx, by, bz = b
-    out[0] = aw * bw - ax * bx - ay * by - az * bz
-    out[1] = aw * bx + ax * bw + ay * bz - az * by
-    out[2] = aw * by - ax * bz + ay * bw + az * bx
-    out[3] = aw * bz + ax * by - ay * bx + az * bw
+    for o, terms in (
+        (out[0], ((aw, bw, None), (ax, bx, _sub), (ay, by, _sub), (az, bz, _sub))),
+        (out[1], ((aw, bx, None), (ax, bw, _add), (ay, bz, _add), (az, by, _sub))),
+        (out[2], ((aw, by, None), (ax, bz, _sub), (ay, bw, _add), (az, bx, _add))),
+        (out[3], ((aw, bz, None), (ax, by, _add), (ay, bx, _sub), (az, bw, _add))),
+    ):
+        _mul(terms[0][0], terms[0][1], out=o)
+        for u, v, op in terms[1:]:
+            _mul(u, v, out=tmp)
+            op(o, tmp, out=o)
+
+
+def _rotate_into(q: NDArray[np.float64], v: NDArray[np.float64], out: NDArray[np.float64],
+                 scratch: NDArray[np.float64]) -> None:  # fmt: skip
+    """``v`` (3, ...) rotated by ``q`` (4, ...) into ``out`` (3, ...), through ``scratch`` (5, ...) rows:
+    ``v + w t + u × t`` with ``t = 2 u × v``, each term in the order :func:`rotate_component_major`
+    states."""
+    w, ux, uy, uz = q
+    vx, vy, vz = v
+    tx, ty, tz, a, b = scratch
+    for t, (p1, q1, p2, q2) in ((tx, (uy, vz, uz, vy)), (ty, (uz, vx, ux, vz)), (tz, (ux, vy, uy, vx))):
+        _mul(p1, q1, out=t)
+        _mul(p2, q2, out=a)
+        _sub(t, a, out=t)
+        _mul(2.0, t, out=t)
+    for o, vi, ti, (p1, q1, p2, q2) in (
+        (out[0], vx, tx, (uy, tz, uz, ty)),
+        (out[1], vy, ty, (uz, tx, ux, tz)),
+        (out[2], vz, tz, (ux, ty, uy, tx)),
+    ):
+        _mul(w, ti, out=o)
+        _add(vi, o, out=o)
+        _mul(p1, q1, out=a)
+        _mul(p2, q2, out=b)
+        _sub(a, b, out=a)
+        _add(o, a, out=o)
 
 
 def rotate_component_major(q: NDArray[np.float64], v: NDArray[np.float64], out: NDArray[np.float64]) -> None:
     """Rotate component-major vectors ``v`` (3, ...) by quaternions ``q`` (4, ...) into ``out`` (3, ...);
-    the trailing shapes broadcast ((3, F) or (3, 1) by (4, F); (3, k, 1) by (4, k, F))."""
-    w, ux, uy, uz = q
-    vx, vy, vz = v
-    tx = 2.0 * (uy * vz - uz * vy)
-    ty = 2.0 * (uz * vx - ux * vz)
-    tz = 2.0 * (ux * vy - uy * vx)
-    out[0] = vx + w * tx + (uy * tz - uz * ty)
-    out[1] = vy + w * ty + (uz * tx - ux * tz)
-    out[2] = vz + w * tz + (ux * ty - uy * tx)
+    the trailing shapes broadcast ((3, F) or (3, 1) by (4, F); (3, k, 1) by (4, k, F)).
+
+    ``out = v + w t + u × t`` with ``t = 2 (u × v)``, ``(w, u)`` the quaternion; each component summed
+    left to right: ``out_x = vx + w tx + (uy tz - uz ty)``, ``tx = 2 (uy vz - uz vy)``.
+    """
+    _rotate_into(q, v, out, np.empty((5, *np.broadcast_shapes(q.shape[1:], v.shape[1:]))))

@@ -7,7 +7,6 @@ every other module takes and returns values.
 from __future__ import annotations
 
 import importlib
-import pkgutil
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +26,8 @@ def formats() -> tuple[Format, ...]:
     Format modules import their optional dependencies (ufbx, pygltflib...) only when used, so
     listing the formats never fails for a missing extra.
     """
+    import pkgutil
+
     found = []
     for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
         if info.name.startswith("_") or info.name == "registry":

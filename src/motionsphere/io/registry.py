@@ -6,7 +6,6 @@ import inspect
 import math
 import os
 import re
-import tempfile
 import threading
 import time
 from collections.abc import Callable
@@ -129,6 +128,8 @@ def atomic_write(path: str | Path, data: str | bytes, *, overwrite: bool = False
         raise FileExists(f"{path} is a folder")
     path.parent.mkdir(parents=True, exist_ok=True)
     sweep_stale_temps(path.parent)
+    import tempfile  # on use: it costs more to import than reading a small motion file takes
+
     raw = data.encode("utf-8") if isinstance(data, str) else data
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
