@@ -499,6 +499,71 @@ def test_fk_with_several_roots():
     np.testing.assert_array_equal(m.global_rotations[:, 2], m.local_rotations[:, 2])
 
 
+# FK takes a depth of the hierarchy at a time on short motions, and one joint at a time, in chunks of
+# frames, on long ones (motionsphere.forward): the same numbers every way.
+
+
+def _forest(seed: int) -> tuple[Skeleton, np.ndarray, np.ndarray, np.ndarray]:
+    """Two roots, the first with a branching chain: parents, offsets, and 300 frames of rotations and
+    translations."""
+    rng = np.random.default_rng(seed)
+    parents = np.array([-1, 0, 1, 1, 3, -1, 5, 5, 4])
+    rot = random_quats(rng, (300, parents.size))
+    return parents, rng.normal(scale=0.3, size=(parents.size, 3)), rot, rng.normal(size=(300, parents.size, 3))
+
+
+@pytest.mark.parametrize("root", [True, False], ids=["root_positions", "offsets_at_the_root"])
+@pytest.mark.parametrize("translations", [False, True], ids=["offsets", "joint_translations"])
+def test_fk_is_bit_for_bit_the_same_a_depth_or_a_joint_at_a_time_and_in_chunks(monkeypatch, root, translations):
+    from motionsphere import forward
+
+    parents, offsets, rot, tr = _forest(int(root) + 2 * int(translations))
+    args = (parents, rot, offsets, tr[:, 0] if root else None, tr if translations else None)
+    by_depth = forward.forward_kinematics(*args)
+    results = {}
+    for joint_at_a_time, chunk in ((1, 1 << 16), (1, 64), (10**9, 64), (1, 1)):
+        monkeypatch.setattr(forward, "JOINT_AT_A_TIME_FRAMES", joint_at_a_time)
+        monkeypatch.setattr(forward, "CHUNK_FRAMES", chunk)
+        results[joint_at_a_time, chunk] = forward.forward_kinematics(*args)
+    for how, (g_rot, g_pos) in results.items():
+        assert g_rot.tobytes() == by_depth[0].tobytes(), how
+        assert g_pos.tobytes() == by_depth[1].tobytes(), how
+    sk = Skeleton(tuple(f"j{i}" for i in range(parents.size)), parents, offsets)
+    first_root = tr[:, 0] if root or translations else np.broadcast_to(offsets[0], (300, 3))
+    ref_rot, ref_pos = reference_fk(Motion(sk, 30.0, first_root, rot, joint_translations=args[-1]))
+    np.testing.assert_allclose(by_depth[1], ref_pos, atol=1e-12)
+    assert_quats_close(by_depth[0], ref_rot, atol=1e-12)
+
+
+def test_fk_of_a_long_motion_matches_the_reference():
+    """Long enough to be computed a joint at a time."""
+    from motionsphere import forward
+
+    m = random_motion(8, frames=forward.JOINT_AT_A_TIME_FRAMES + 88)
+    ref_rot, ref_pos = reference_fk(m)
+    np.testing.assert_allclose(m.global_positions, ref_pos, atol=1e-12)
+    assert_quats_close(m.global_rotations, ref_rot, atol=1e-12)
+
+
+def test_fk_of_a_long_motion_allocates_its_result_and_a_few_rows():
+    """No temporary the size of the motion: the peak is the result plus nine rows of scratch."""
+    import tracemalloc
+
+    from motionsphere import forward
+
+    m = random_motion(9, frames=20_000)
+    args = (m.skeleton.parents, m.local_rotations, m.skeleton.offsets, m.root_positions)
+    forward.forward_kinematics(*args)  # the hierarchy's steps are memoized: not part of the peak
+    tracemalloc.start()
+    try:
+        g_rot, g_pos = forward.forward_kinematics(*args)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    result = g_rot.base.nbytes + g_pos.base.nbytes
+    assert peak <= result + 9 * 20_000 * 8 + 2**16, (peak, result)
+
+
 def test_joint_translations_replace_offsets():
     base = random_motion(4)
     sk = base.skeleton
