@@ -503,18 +503,20 @@ def test_fk_with_several_roots():
 # frames, on long ones (motionsphere.forward): the same numbers every way.
 
 
-def _forest(seed: int) -> tuple[Skeleton, np.ndarray, np.ndarray, np.ndarray]:
+def _forest(seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Two roots, the first with a branching chain: parents, offsets, and 300 frames of rotations and
     translations."""
     rng = np.random.default_rng(seed)
     parents = np.array([-1, 0, 1, 1, 3, -1, 5, 5, 4])
     rot = random_quats(rng, (300, parents.size))
-    return parents, rng.normal(scale=0.3, size=(parents.size, 3)), rot, rng.normal(size=(300, parents.size, 3))
+    offsets = rng.normal(scale=0.3, size=(parents.size, 3))
+    return parents, offsets, rot, rng.normal(size=(300, parents.size, 3))
 
 
 @pytest.mark.parametrize("root", [True, False], ids=["root_positions", "offsets_at_the_root"])
 @pytest.mark.parametrize("translations", [False, True], ids=["offsets", "joint_translations"])
-def test_fk_is_bit_for_bit_the_same_a_depth_or_a_joint_at_a_time_and_in_chunks(monkeypatch, root, translations):
+def test_fk_is_the_same_bit_for_bit_a_depth_or_a_joint_at_a_time(monkeypatch, root, translations):
+    """... and in chunks of frames (down to one frame a chunk), and close to the reference."""
     from motionsphere import forward
 
     parents, offsets, rot, tr = _forest(int(root) + 2 * int(translations))
