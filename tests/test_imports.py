@@ -6,7 +6,6 @@ import graph, not a timing.
 
 from __future__ import annotations
 
-import json
 import subprocess
 import sys
 
@@ -16,37 +15,69 @@ from conftest import require_shared_data
 
 import motionsphere as ms
 
-#: Libraries that cost more to import than reading a small motion file takes.
+#: Modules that cost more to import than reading a small motion file takes: each with its submodules.
+#: ``numpy.ma`` is what ``np.median``, ``np.percentile`` and ``np.unique`` import on their first call.
 HEAVY = ("scipy", "matplotlib", "plotly", "viser", "polars", "pyarrow", "pandas", "yaml", "sqlite3",
-         "typer", "pydantic", "rich", "click", "dask")  # fmt: skip
+         "typer", "pydantic", "rich", "click", "dask", "numpy.ma", "numpy.random")  # fmt: skip
+#: What ``import motionsphere`` runs of the package: the values, the humanoid, the file formats'
+#: registry (``load`` / ``save``) and the seam through which the calibration reaches its files.
+CORE = ("motionsphere", "motionsphere._cache", "motionsphere.errors", "motionsphere.forward",
+        "motionsphere.rotations", "motionsphere.skeleton", "motionsphere.motion", "motionsphere.humanoid",
+        "motionsphere.io", "motionsphere.io.registry", "motionsphere.io.calibration_files",
+        "motionsphere.kinematics", "motionsphere.kinematics.calibration_port")  # fmt: skip
+#: Standard modules ``import numpy`` does not import and ``import motionsphere`` needs not: each costs
+#: a few milliseconds (tempfile: random, shutil, bz2, lzma, hashlib), imported where used.
+SLOW_STDLIB = ("tempfile", "shutil", "random", "hashlib", "pkgutil", "json", "xml", "logging",
+               "subprocess", "asyncio", "zipfile", "tomllib", "importlib.resources")  # fmt: skip
 
 
 def _modules_after(code: str) -> set[str]:
     """Every module in ``sys.modules`` after running ``code`` in a fresh interpreter."""
-    probe = f"{code}\nimport json, sys\nprint(json.dumps(sorted(sys.modules)))"
+    probe = f"{code}\nimport sys\nprint(' '.join(['--modules--', *sys.modules]))"  # the probe imports nothing
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout
-    return set(json.loads(out.strip().splitlines()[-1]))
+    return set(out.strip().splitlines()[-1].split()[1:])
+
+
+def _among(modules: set[str], names: tuple[str, ...]) -> list[str]:
+    """The entries of ``names`` that ``modules`` holds, or a submodule of."""
+    return sorted(n for n in names if any(m == n or m.startswith(n + ".") for m in modules))
 
 
 def _imported_after(code: str) -> list[str]:
-    """The top-level packages of :data:`HEAVY` in ``sys.modules`` after running ``code``."""
-    return sorted({m.split(".")[0] for m in _modules_after(code)} & set(HEAVY))
+    """The entries of :data:`HEAVY` in ``sys.modules`` after running ``code``."""
+    return _among(_modules_after(code), HEAVY)
 
 
 def test_import_motionsphere_imports_no_heavy_library():
     assert _imported_after("import motionsphere") == []
 
 
+def test_import_motionsphere_runs_the_core_modules_alone():
+    """Everything else (the Motion-Sphere, editing, kinematics beyond FK, each file format) is
+    imported on first use; standard modules that numpy does not import are imported where used."""
+    loaded = _modules_after("import motionsphere")
+    ours = sorted(m for m in loaded if m.split(".")[0] == "motionsphere")
+    assert ours == sorted(CORE), f"imported besides the core: {sorted(set(ours) - set(CORE))}"
+    assert _among(loaded, SLOW_STDLIB) == []
+
+
 def test_reading_a_bvh_file_and_its_fk_import_no_heavy_library():
+    """Not numpy.ma either: the reader's medians and distinct frames go without np.median / np.unique."""
     path = require_shared_data("bvh-cmu", "01_01.bvh")
     code = f"import motionsphere as ms\nm = ms.load({str(path)!r})\nm.global_positions, m.end_site_positions"
     assert _imported_after(code) == []
 
 
+#: What mapping onto the humanoid imports besides: the hinge calibration's and the standing test's
+#: medians and percentiles (np.median, np.percentile) import numpy.ma.
+MAPPING_IMPORTS = ["numpy.ma"]
+
+
 def test_mapping_a_bvh_file_onto_the_humanoid_imports_no_heavy_library():
     """What ``motionsphere info`` does besides parsing its arguments: read, calibrate, map."""
     path = require_shared_data("bvh-cmu", "01_01.bvh")
-    assert _imported_after(f"import motionsphere as ms\nms.to_humanoid(ms.load({str(path)!r}))") == []
+    code = f"import motionsphere as ms\nms.to_humanoid(ms.load({str(path)!r}))"
+    assert _imported_after(code) == MAPPING_IMPORTS
 
 
 @pytest.mark.parametrize("words", [["--help"], ["info", "--help"], ["info"], ["info", "--json"]])
@@ -56,7 +87,8 @@ def test_the_commands_start_up_for_info_imports_click_alone(words):
     args = [*words, str(require_shared_data("bvh-cmu", "01_01.bvh"))] if words[-1] != "--help" else words
     code = f"import sys\nfrom motionsphere.cli import main\nassert main({args!r}) == 0, 'the command failed'"
     loaded = _modules_after(code)
-    assert sorted({m.split(".")[0] for m in loaded} & set(HEAVY)) == ["click"]
+    expected = ["click"] if words[-1] == "--help" else sorted(["click", *MAPPING_IMPORTS])
+    assert _among(loaded, HEAVY) == expected
     assert not {m for m in loaded if m.startswith(("motionsphere.editor", "motionsphere.sphere.render"))}
 
 

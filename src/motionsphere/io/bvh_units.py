@@ -37,7 +37,7 @@ class _Body:
     @classmethod
     def measure(cls, parents, offsets, end_parents, end_offsets, rotations, roots, translations) -> _Body:
         n_frames = rotations.shape[0]
-        pick = np.unique(np.linspace(0, n_frames - 1, min(n_frames, _SAMPLE_FRAMES)).round().astype(np.int64))
+        pick = _distinct(np.linspace(0, n_frames - 1, min(n_frames, _SAMPLE_FRAMES)).round().astype(np.int64))
         leaf = np.ones(len(parents), bool)
         leaf[parents[parents >= 0]] = False
         leaf[end_parents] = False  # the end site is the tip
@@ -51,7 +51,7 @@ class _Body:
             g_rot, g_pos = forward_kinematics(parents, rotations[pick], offsets, roots[pick], moved)
             ends = g_pos[:, end_parents] + quat_apply(g_rot[:, end_parents], end_offsets)
             pts = np.concatenate([g_pos, ends], axis=1)  # (S, J + E, 3)
-            length = float(np.median(_span(np.concatenate([g_pos[:, tips], ends], axis=1))))
+            length = _median(_span(np.concatenate([g_pos[:, tips], ends], axis=1)))
             rest_height = float(np.ptp(rest_pts[:, 2]))
             lowest = pts[..., 2].min(axis=1)
         return cls(
@@ -71,6 +71,29 @@ class _Body:
     def is_body(self) -> bool:
         """Four limbs and a head (five tips or more): a body whose stature can be judged."""
         return self.tips >= 5
+
+
+# np.median and np.unique import numpy.ma (~10 ms, a third of reading a small file) on their first call,
+# for their masked-array checks; reading a file needs neither check.
+
+
+def _median(values: NDArray) -> float:
+    """``float(np.median(values))`` of a non-empty float array, bit for bit (the same partition, the
+    same mean of the middle values; NaN if any value is)."""
+    a = np.asarray(values, dtype=np.float64).ravel()
+    half = a.size // 2
+    middle = [half] if a.size % 2 else [half - 1, half]
+    part = np.partition(a, [*middle, -1])
+    if np.isnan(part[-1]):
+        return math.nan
+    return float(np.mean(part[middle[0] : half + 1]))
+
+
+def _distinct(ascending: NDArray[np.int64]) -> NDArray[np.int64]:
+    """``np.unique`` of integers in ascending order: each value once."""
+    keep = np.ones(ascending.size, dtype=bool)
+    keep[1:] = ascending[1:] != ascending[:-1]
+    return ascending[keep]
 
 
 def _span(points: NDArray) -> NDArray:
@@ -163,7 +186,7 @@ def _resolve_root_offset(
         mode = "add" if option == "add" else "replace"
         return option == "add", {"mode": mode, "chosen_by": "given" if option != "auto" else "default"}, None
     up = float(shift[2])
-    low = float(np.median(body.lowest)) if body.lowest.size else math.nan
+    low = _median(body.lowest) if body.lowest.size else math.nan
     info: dict[str, Any] = {"mode": "replace", "chosen_by": "auto", "lowest_replace_m": _finite(low * scale),
                             "lowest_add_m": _finite((low + up) * scale)}  # fmt: skip
     if not (math.isfinite(low) and math.isfinite(body.length)) or abs(up) < 0.2 * body.length:
