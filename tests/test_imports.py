@@ -19,15 +19,15 @@ import motionsphere as ms
 #: ``numpy.ma`` is what ``np.median``, ``np.percentile`` and ``np.unique`` import on their first call.
 HEAVY = ("scipy", "matplotlib", "plotly", "viser", "polars", "pyarrow", "pandas", "yaml", "sqlite3",
          "typer", "pydantic", "rich", "click", "dask", "numpy.ma", "numpy.random")  # fmt: skip
-#: What ``import motionsphere`` runs of the package: the values, the humanoid, the file formats'
-#: registry (``load`` / ``save``) and the seam through which the calibration reaches its files.
+#: What ``import motionsphere`` runs of the package: the values (a Motion, its FK), the humanoid, and
+#: the seam through which the calibration reaches its files; ``load`` and ``save`` import the formats.
 CORE = ("motionsphere", "motionsphere._cache", "motionsphere.errors", "motionsphere.forward",
         "motionsphere.rotations", "motionsphere.skeleton", "motionsphere.motion", "motionsphere.humanoid",
-        "motionsphere.io", "motionsphere.io.registry", "motionsphere.io.calibration_files",
         "motionsphere.kinematics", "motionsphere.kinematics.calibration_port")  # fmt: skip
 #: Standard modules ``import numpy`` does not import and ``import motionsphere`` needs not: each costs
-#: a few milliseconds (tempfile: random, shutil, bz2, lzma, hashlib), imported where used.
-SLOW_STDLIB = ("tempfile", "shutil", "random", "hashlib", "pkgutil", "json", "xml", "logging",
+#: a few milliseconds (pathlib: urllib.parse, ipaddress; tempfile: random, shutil, bz2, lzma,
+#: hashlib), imported where used.
+SLOW_STDLIB = ("pathlib", "tempfile", "shutil", "random", "hashlib", "pkgutil", "json", "xml", "logging",
                "subprocess", "asyncio", "zipfile", "tomllib", "importlib.resources")  # fmt: skip
 
 
@@ -98,6 +98,29 @@ def test_the_public_names_still_resolve_lazily():
     assert out.strip() == "True"
     assert set(ms.__all__) <= set(dir(ms))
     from motionsphere import JointLimits, reach, validate  # noqa: F401 - names imported on first use
+
+
+def test_the_formats_are_imported_by_their_first_use():
+    code = ("import sys\nimport motionsphere as ms\nassert 'motionsphere.io' not in sys.modules\n"
+            "print(ms.load.__module__, ms.save.__module__, len(ms.io.formats()) > 5)")  # fmt: skip
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.split() == ["motionsphere.io", "motionsphere.io", "True"]
+
+
+def test_the_calibration_reaches_its_files_before_the_formats_are_imported():
+    """The kinematics layer reads session folders and calibration files through the seam the io layer
+    fills; ``import motionsphere`` fills it with functions that import io on their first call."""
+    folder = require_shared_data("bvh-cmu")
+    code = f"""import sys
+import motionsphere
+from motionsphere.kinematics.calibration_port import calibration_files
+assert "motionsphere.io" not in sys.modules
+found = calibration_files().members({str(folder)!r})
+from motionsphere.io import calibration_files as io_files
+assert calibration_files().members is io_files.session_members, "io installs its own on import"
+print(" ".join(p.name for p in found))"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.split() == sorted(p.name for p in folder.glob("*.bvh"))
 
 
 @pytest.mark.parametrize("order", ["ZXY", "xyz", "ZYX"])

@@ -16,15 +16,19 @@ from .errors import (
     SkeletonMismatch,
 )
 from .humanoid import SEGMENTS, Humanoid, JointSpec, humanoid
-from .io import load, save
+from .kinematics.calibration_port import CalibrationFiles as _CalibrationFiles
+from .kinematics.calibration_port import install_calibration_files as _install_calibration_files
 from .motion import Motion
 from .skeleton import Skeleton
 
 __version__ = "0.1.0"
 
-#: Names imported on first use (editing, constraints, the Motion-Sphere...), so that reading a file
-#: does not load the whole toolkit and its scipy modules.
+#: Names imported on first use (the file formats, editing, constraints, the Motion-Sphere...), so that
+#: ``import motionsphere`` costs little more than numpy and reading a file does not load the whole
+#: toolkit and its scipy modules.
 _LAZY = {
+    "load": ".io",
+    "save": ".io",
     "Bar": ".constraints",
     "Box": ".constraints",
     "ContactReport": ".constraints",
@@ -76,13 +80,39 @@ _LAZY = {
 
 
 def __getattr__(name: str):
-    if name in _LAZY:
-        import importlib
+    import importlib
 
+    if name in _LAZY:
         value = getattr(importlib.import_module(_LAZY[name], __name__), name)
         globals()[name] = value
         return value
+    if name == "io":  # ``motionsphere.io.formats()``...: the subpackage, imported on first use
+        return importlib.import_module(".io", __name__)
     raise AttributeError(f"module 'motionsphere' has no attribute {name!r}")
+
+
+def _calibration_file_function(name: str):
+    """``motionsphere.io.calibration_files.<name>``, imported on its first call (importing it installs
+    the io layer's own functions in place of these)."""
+
+    def call(*args, **kwargs):
+        from .io import calibration_files
+
+        return getattr(calibration_files, name)(*args, **kwargs)
+
+    return call
+
+
+# the calibration (kinematics, below io) reads session folders and calibration files through a seam
+# the io layer fills; until io is imported, these import it on first use
+_install_calibration_files(
+    _CalibrationFiles(
+        members=_calibration_file_function("session_members"),
+        session=_calibration_file_function("session_calibration"),
+        load=_calibration_file_function("load_calibration"),
+        save=_calibration_file_function("save_calibration"),
+    )
+)
 
 
 def __dir__() -> list[str]:

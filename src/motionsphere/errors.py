@@ -14,8 +14,10 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
-from pathlib import Path
-from typing import Any, Self
+from typing import TYPE_CHECKING, Any, Self
+
+if TYPE_CHECKING:
+    from pathlib import Path
 
 
 @dataclass(frozen=True)
@@ -61,6 +63,8 @@ class MotionError(Exception):
     def __init__(self, *args: Any, path: str | Path | None = None, hint: OptionHint | None = None) -> None:
         super().__init__(*args)
         if path is not None:
+            from pathlib import Path  # on use: import motionsphere does not need pathlib
+
             self.path = Path(path)
         if hint is not None:
             self.hint = hint
@@ -92,6 +96,8 @@ class MotionError(Exception):
         out = type(self).__new__(type(self), *self.args)
         out.args = self.args
         out.__dict__.update(self.__dict__)
+        from pathlib import Path
+
         out.path = Path(path)
         out.__cause__, out.__suppress_context__ = self.__cause__, self.__suppress_context__
         return out

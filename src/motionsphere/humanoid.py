@@ -14,16 +14,20 @@ import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cached_property
-from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
 
 from ._cache import memoized
 from .errors import FormatError, InvalidJointName, MotionValueError, NotOnHumanoid
 from .motion import Motion
 from .rotations import quat_exp, quat_log, quat_multiply, swing_twist, twist_angle
 from .skeleton import Skeleton, frozen_array
+
+if TYPE_CHECKING:
+    from pathlib import Path
+
+    from numpy.typing import ArrayLike, NDArray
 
 __all__ = ["SEGMENTS", "Capsule", "Humanoid", "JointSpec", "humanoid", "humanoid_of"]
 
@@ -270,6 +274,8 @@ def _read_config(path: str) -> dict:
         if path == "":
             text = resources.files("motionsphere.data").joinpath("humanoid.toml").read_text("utf-8")
         else:
+            from pathlib import Path
+
             text = Path(path).read_text("utf-8")
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:

@@ -8,16 +8,18 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
 from types import MappingProxyType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
 
 from ._cache import Memoizing
 from .errors import MotionValueError, QuaternionError
 from .forward import forward_kinematics, rotate_component_major
 from .rotations import check_quaternions
 from .skeleton import Skeleton, frozen_array
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike, NDArray
 
 __all__ = ["Motion"]
 

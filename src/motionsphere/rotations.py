@@ -19,11 +19,16 @@ constructor) and then compute freely.
 from __future__ import annotations
 
 import warnings
+from typing import TYPE_CHECKING
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
 
 from .errors import QuaternionError
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike, NDArray
+
+    Array = NDArray[np.float64]
 
 __all__ = [
     "canonicalize_hemisphere",
@@ -51,8 +56,6 @@ __all__ = [
     "swing_twist",
     "twist_angle",
 ]
-
-Array = NDArray[np.float64]
 
 
 def _scipy_rotation():

@@ -1,8 +1,8 @@
 """How the kinematics layer reaches calibration files and session folders, which it does not read itself.
 
 ``kinematics`` is below ``io`` in the layer order: :mod:`motionsphere.io.calibration_files` installs a
-:class:`CalibrationFiles` here when :mod:`motionsphere.io` is imported (importing any part of
-motionsphere imports it), and the calibration calls it. This module imports nothing heavy, so that
+:class:`CalibrationFiles` here when :mod:`motionsphere.io` is imported (until then, ``import
+motionsphere`` installs functions that import it on their first call), and the calibration calls it. This module imports nothing heavy, so that
 the installation costs ``import motionsphere`` nothing.
 """
 
@@ -10,12 +10,13 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ..errors import MotionError
 
 if TYPE_CHECKING:
+    from pathlib import Path
+
     from .calibration_value import Calibration
 
 __all__ = ["CalibrationFiles", "calibration_files", "install_calibration_files"]
@@ -27,7 +28,7 @@ class CalibrationFiles:
 
     ``kinematics`` is below ``io`` in the layer order, so it does not read files:
     :mod:`motionsphere.io.calibration_files` installs these when :mod:`motionsphere.io` is imported
-    (importing any part of motionsphere imports it).
+    (until then, ``import motionsphere`` installs functions that import it on their first call).
 
     Attributes
     ----------
