@@ -15,6 +15,8 @@ an installed package does (pip compiles it; the project's own environment may se
 Rows:
 
 * ``import motionsphere`` against ``import numpy, pybvh`` (and plain ``import numpy``); goal ≤ 0.15 s.
+  The file formats are imported on first use: the row below it adds ``motionsphere.load`` (the
+  formats' registry, not yet the formats themselves).
 * a cold process that imports, reads CMU 01_01 (2,752 frames) and runs FK (all joint positions):
   ``motionsphere.load(...).global_positions`` against ``pybvh.read_bvh_file`` +
   ``frames_to_node_positions``; goal ratio ≤ 1.0.
@@ -76,6 +78,7 @@ def _cold_commands(path: Path) -> dict[str, list[str]]:
         "import numpy": [py, "-c", "import numpy"],
         "import numpy, pybvh": [py, "-c", "import numpy, pybvh"],
         "import motionsphere": [py, "-c", "import motionsphere"],
+        "import motionsphere, load": [py, "-c", "import motionsphere as ms; ms.load"],
         "ours cold load+FK": [py, "-c", f"import motionsphere as ms; ms.load({p!r}).global_positions"],
         "pybvh cold load+FK": [
             py,
@@ -171,6 +174,9 @@ def main() -> None:
     row("import motionsphere", s(imp), f"numpy+pybvh {s(best['import numpy, pybvh'])}",
         f"{imp / best['import numpy, pybvh']:.2f}", "<= 0.15 s", imp <= 0.15)  # fmt: skip
     row("", "", f"numpy alone {s(best['import numpy'])}", f"{imp / best['import numpy']:.2f}", "", True)
+    imp_load = best["import motionsphere, load"]
+    row("  same, + ms.load", s(imp_load), f"numpy+pybvh {s(best['import numpy, pybvh'])}",
+        f"{imp_load / best['import numpy, pybvh']:.2f}", "", True)  # fmt: skip
     ours, theirs = best["ours cold load+FK"], best["pybvh cold load+FK"]
     row("cold: import+load+FK 01_01", s(ours), f"pybvh {s(theirs)}", f"{ours / theirs:.2f}", "<= 1.0 x",
         ours <= theirs)  # fmt: skip
