@@ -132,9 +132,9 @@ def _compose_into(a: NDArray[np.float64], b: NDArray[np.float64], out: NDArray[n
 
 def _rotate_into(q: NDArray[np.float64], v: NDArray[np.float64], out: NDArray[np.float64],
                  scratch: NDArray[np.float64]) -> None:  # fmt: skip
-    """``v`` (3, ...) rotated by ``q`` (4, ...) into ``out`` (3, ...), through ``scratch`` (5, ...) rows:
-    ``v + w t + u × t`` with ``t = 2 u × v``, each term in the order :func:`rotate_component_major`
-    states."""
+    """``v`` (3, ...) rotated by ``q`` (4, ...) into ``out`` (3, ...; neither ``q`` nor ``v``), through
+    ``scratch`` (5, ...) rows: ``v + w t + u × t`` with ``t = 2 u × v``, each term in the order
+    :func:`rotate_component_major` states."""
     w, ux, uy, uz = q
     vx, vy, vz = v
     tx, ty, tz, a, b = scratch
@@ -157,8 +157,9 @@ def _rotate_into(q: NDArray[np.float64], v: NDArray[np.float64], out: NDArray[np
 
 
 def rotate_component_major(q: NDArray[np.float64], v: NDArray[np.float64], out: NDArray[np.float64]) -> None:
-    """Rotate component-major vectors ``v`` (3, ...) by quaternions ``q`` (4, ...) into ``out`` (3, ...);
-    the trailing shapes broadcast ((3, F) or (3, 1) by (4, F); (3, k, 1) by (4, k, F)).
+    """Rotate component-major vectors ``v`` (3, ...) by quaternions ``q`` (4, ...) into ``out`` (3, ...),
+    which shares no memory with either; the trailing shapes broadcast ((3, F) or (3, 1) by (4, F);
+    (3, k, 1) by (4, k, F)).
 
     ``out = v + w t + u × t`` with ``t = 2 (u × v)``, ``(w, u)`` the quaternion; each component summed
     left to right: ``out_x = vx + w tx + (uy tz - uz ty)``, ``tx = 2 (uy vz - uz vy)``.
