@@ -56,12 +56,13 @@ def test_the_sensed_unit_motions_are_judged_not_rejected(sensed):
 
 
 def test_clean_optical_mocap_is_clean(cmu):
-    """Measured: 0.19 % of bone-frames flagged over the CMU takes (before #12: 41.8 %; its first
+    """Measured: 0.18 % of bone-frames flagged over the CMU takes (before #12: 41.8 %; its first
     pass 0.90 %); every take <= 1 % but 131_01 (2.27 %, its poorly measured raised hands)."""
     assert flagged_share(cmu.values()) <= 0.005
     for name, m in cmu.items():
         assert flagged_share([m]) <= (0.03 if name == "131_01.bvh" else 0.01), name
-    for name in ("01_01.bvh", "01_01.amc"):  # the feet (tibial rotation) and the head (its range)
+    # the feet (tibial rotation; 131_02's high steps point 70.0°, the ankle's range 68.4°) and the head
+    for name in ("01_01.bvh", "01_01.amc", "131_02.bvh"):
         assert ms.validate(cmu[name]).ok, name
     assert ms.validate(cmu["01_03.bvh"], checks=ROT + ("jumps",)).ok  # looks 90° to its right
     for name, m in cmu.items():
@@ -156,6 +157,25 @@ def test_a_sideways_elbow_is_a_violation_and_wrist_motion_is_unmodelled():
     text = str(r)
     assert "VIOLATION r_lower_arm: outside its area in frames 30-39, up to" in text
     assert "unmodelled DoF" in text and "r_hand" in text
+
+
+def test_the_ankle_points_as_far_as_healthy_men_do_and_no_further():
+    """Plantarflexion's range is 68.4° (Boone & Azen 1979: 56.2 ± 6.1°, mean + 2 SD); dorsiflexion
+    30° (AAOS 20 + 10). With the 2° tolerance of mocap data: 66° passes, 72° is flagged and named."""
+    model = ms.humanoid()
+    hook = boxing_hook(model)
+    foot = model.anatomical_joint("r_foot")
+    assert foot.dof[0] == "dorsiflexion"
+    assert np.degrees(foot.limits[0]).round(1).tolist() == [-68.4, 30.0]
+    j = model.skeleton.index("r_foot")
+    for angle, ok in ((-66.0, True), (-72.0, False), (28.0, True), (34.0, False)):
+        rot = np.array(hook.local_rotations)
+        rot[20:30, j] = foot.rotation(np.radians([[angle, 0.0, 0.0]]))
+        r = ms.validate(hook.replace(local_rotations=rot), checks=ROT, tolerance_deg=2.0)
+        assert r.bones["r_foot"].ok is ok, angle
+        if not ok:
+            assert r.bones["r_foot"].frames.tolist() == list(range(20, 30))
+            assert abs(r.bones["r_foot"].max_excursion_deg - (abs(angle) - (68.4 if angle < 0 else 30))) < 0.2
 
 
 # --- the CLI -----------------------------------------------------------------------------------------
