@@ -11,7 +11,11 @@ folders = five sessions) and the CMU optical takes (``bvh-cmu``, ``asfamc-cmu``)
    bone, frames and degrees of every violation;
 3. the same files judged the old way (each clip calibrated to its own frame 0 only, the editing
    model's limits, 2°, min run 1) and the authors' way (their ±4°, 0-132° forearm/shank lunes);
-4. Motion-Sphere pictures of the worst files and of the paper's Fig. 7 and Fig. 9 (a) cases.
+4. Motion-Sphere pictures of the worst files and of the paper's Fig. 7 and Fig. 9 (a) cases;
+5. the CMU hands' neutral: the bend of each hand while its arm hangs, the flagged hand frames with
+   the variants of the neutral measured for issue #12's last point (twist only, the default; the
+   full neutral; from relaxed frames; the swing bounded; the swing beyond a resting bend), and the
+   wrist read in the rig's own frames, with no calibration (the BVH's hand frame, its thumb radial).
 
 Writes to OUT (default ``study-validation/``): ``tables.md`` (the tables of
 ``docs/study_validation.md``), ``results.json`` and the PNG pictures.
@@ -123,6 +127,156 @@ def mocap_study() -> dict:
     return out
 
 
+#: The hands' neutral variants: name -> (frames, what of the hanging mean's swing is taken off).
+#: ``frames``: "hanging" (:func:`~motionsphere.kinematics.standing.hanging_mask`, the default) or
+#: "relaxed" (:func:`relaxed_mask`); the swing part: "none" (the default: the twist only), "all",
+#: ("at most", deg) or ("beyond", deg) a resting bend.
+HAND_VARIANTS = {
+    "its twist (the default)": ("hanging", "none"),
+    "twist and swing (the full neutral)": ("hanging", "all"),
+    "the full neutral, relaxed frames": ("relaxed", "all"),
+    "twist + at most 15° of the swing": ("hanging", ("at most", 15.0)),
+    "twist + at most 20° of the swing": ("hanging", ("at most", 20.0)),
+    "twist + the swing beyond 15°": ("hanging", ("beyond", 15.0)),
+    "twist + the swing beyond 20°": ("hanging", ("beyond", 20.0)),
+    "relaxed frames, at most 15°": ("relaxed", ("at most", 15.0)),
+}
+HANDS = {"r_hand": ("RightElbow", "RightWrist", 1.0), "l_hand": ("LeftElbow", "LeftWrist", -1.0)}
+
+
+def relaxed_mask(motion: ms.Motion, model: ms.Humanoid, hand: str) -> np.ndarray:
+    """Frames (F,) of a relaxed hanging arm: the upper arm within 20° of down, the forearm within 40°
+    of the upper arm (CMU 131's elbows read 30–35° at rest), the hand turning at most 60 °/s, 0.2 s."""
+    from motionsphere.kinematics.calibration_value import HANGING_ARMS
+    from motionsphere.kinematics.surface import runs_of
+    from motionsphere.rotations import quat_apply, quat_conjugate, quat_multiply
+
+    sk, n = model.skeleton, motion.num_frames
+    g = np.asarray(motion.global_rotations)
+    upper, fore = (quat_apply(g[:, sk.index(s)], np.broadcast_to(model.joint(s).bone_axis, (n, 3)))
+                   for s in HANGING_ARMS[hand])  # fmt: skip
+    loc = np.asarray(motion.local_rotations)[:, sk.index(hand)]
+    turn = 2 * np.arccos(np.clip(np.abs(quat_multiply(quat_conjugate(loc[:-1]), loc[1:])[:, 0]), 0, 1))
+    bend = np.sum(upper * fore, axis=1)
+    ok = (-upper[:, 2] >= np.cos(np.radians(20.0))) & (bend >= np.cos(np.radians(40.0)))
+    ok &= np.degrees(np.r_[0.0, turn]) * motion.fps <= 60.0
+    return runs_of(ok, max(3, int(np.ceil(0.2 * motion.fps))))[0]
+
+
+def _hand_neutral(mean: np.ndarray, axis: np.ndarray, part) -> np.ndarray:
+    """The hand's neutral from its hanging mean rotation: its twist and the part of its swing taken off."""
+    from motionsphere.rotations import quat_from_axis_angle, quat_multiply, swing_twist
+
+    swing, twist = swing_twist(mean, axis)
+    if part == "all":
+        return mean
+    angle = float(np.degrees(2 * np.arccos(min(1.0, abs(float(swing[0]))))))
+    if part == "none" or angle == 0.0:
+        return twist
+    keep = min(angle, part[1]) if part[0] == "at most" else max(0.0, angle - part[1])
+    v = swing[1:] * np.sign(swing[0] or 1.0)
+    return quat_multiply(quat_from_axis_angle(v / np.linalg.norm(v), np.radians(keep)), twist)
+
+
+def rig_wrist_deg(src: ms.Motion, hand: str) -> np.ndarray:
+    """(F, 2) the wrist's flexion and radial deviation [deg] in the CMU BVH's own frames (rest: arms
+    hanging along -y, thumb end sites toward +z, palms toward the body): the forearm's direction
+    seen from the hand, no calibration."""
+    from motionsphere.rotations import quat_apply, quat_conjugate
+
+    elbow, wrist, palm = HANDS[hand]
+    sk, g = src.skeleton, np.asarray(src.global_rotations)
+    fore = quat_apply(g[:, sk.index(elbow)], np.broadcast_to([0.0, -1.0, 0.0], (src.num_frames, 3)))
+    d = quat_apply(quat_conjugate(g[:, sk.index(wrist)]), fore)
+    return np.degrees(np.stack([np.arctan2(-palm * d[:, 0], -d[:, 1]), np.arctan2(-d[:, 2], -d[:, 1])], 1))
+
+
+def _flagged_frames(report: ms.ValidationReport, bone: str) -> np.ndarray:
+    return np.union1d(report.bones[bone].frames, report.bones[bone].twist_frames)
+
+
+def hand_study() -> dict:
+    """Per CMU take: the hanging hands' bend [deg], the flagged hand frames per neutral variant, and
+    (subject 131's BVHs, whose wrist holds the whole rotation) the wrist read in the rig's frames."""
+    from dataclasses import replace
+
+    from motionsphere.humanoid import humanoid_of
+    from motionsphere.kinematics.calibration import Calibration, calibrate_members
+    from motionsphere.kinematics.limb_turns import locals_from_globals, turn_limbs
+    from motionsphere.kinematics.standing import hanging_mask
+    from motionsphere.rotations import swing_twist
+
+    out = {}
+    for path in MOCAP:
+        src = ms.load(path)
+        raw = ms.to_humanoid(src, calibration="none")
+        model = humanoid_of(raw)
+        own = calibrate_members([(str(path), raw, model, False)])
+        g = np.array(raw.global_rotations)
+        turn_limbs(g, raw, model, Calibration(turns_deg=own.turns_deg))
+        local = locals_from_globals(g, model.skeleton)
+        take: dict = {"bend_deg": {}, "variants": {}}
+        means = {}
+        for frames in ("hanging", "relaxed"):
+            for hand in HANDS:
+                use = (hanging_mask if frames == "hanging" else relaxed_mask)(raw, model, hand)
+                if use.any():
+                    q = local[use, model.skeleton.index(hand)]
+                    q = q * np.where(q @ q[0] < 0, -1.0, 1.0)[:, None]
+                    means[frames, hand] = q.mean(axis=0) / np.linalg.norm(q.mean(axis=0))
+        for hand in HANDS:
+            if ("hanging", hand) in means:
+                axis = np.asarray(model.joint(hand).bone_axis, dtype=np.float64)
+                sw = swing_twist(means["hanging", hand], axis)[0]
+                take["bend_deg"][hand] = round(float(np.degrees(2 * np.arccos(min(1.0, abs(sw[0]))))), 1)
+        for name, (frames, part) in HAND_VARIANTS.items():
+            neutral = dict(own.neutral)
+            for hand in HANDS:
+                if (frames, hand) in means:
+                    axis = np.asarray(model.joint(hand).bone_axis, dtype=np.float64)
+                    neutral[hand] = tuple(_hand_neutral(means[frames, hand], axis, part))
+            rep = ms.validate(ms.to_humanoid(src, calibration=replace(own, neutral=neutral)))
+            take["variants"][name] = {"hands": {h: _flagged_frames(rep, h).size for h in HANDS},
+                                      "share": share(rep), "ok": rep.ok}  # fmt: skip
+        if all(j in src.skeleton.names for h in HANDS for j in HANDS[h][:2]):
+            rep = ms.validate(ms.to_humanoid(src), checks=ROT)
+            rig = {}
+            for hand in HANDS:
+                w = rig_wrist_deg(src, hand)
+                hang = hanging_mask(raw, model, hand)
+                bad = _flagged_frames(rep, hand)
+                rig[hand] = {
+                    "hanging_median": np.median(w[hang], axis=0).round(1).tolist() if hang.any() else None,
+                    "flagged_radial_median_max": (
+                        [round(float(np.median(w[bad, 1])), 1), round(float(w[bad, 1].max()), 1)]
+                        if bad.size else None
+                    ),
+                }  # fmt: skip
+            take["rig_wrist_deg"] = rig
+        out[path.name] = take
+    return out
+
+
+def hand_table(hands: dict) -> str:
+    takes = [n for n, t in hands.items() if any(t["bend_deg"].values())]
+    lines = ["## CMU hands' neutral: variants", "",
+             "Hanging bend [deg]: " + "; ".join(f"{n} r {hands[n]['bend_deg'].get('r_hand')}, l "
+                                               f"{hands[n]['bend_deg'].get('l_hand')}" for n in hands), "",
+             _row("hands' neutral", *(f"{n} r_hand / l_hand" for n in takes), "CMU flagged"),
+             _row(*["---"] * (len(takes) + 2))]  # fmt: skip
+    for name in HAND_VARIANTS:
+        counts = [hands[n]["variants"][name]["hands"] for n in takes]
+        overall = pct([t["variants"][name]["share"] for t in hands.values()])
+        lines.append(_row(name, *(f"{c['r_hand']} / {c['l_hand']}" for c in counts), f"{overall:.2f} %"))
+    lines += ["", "The wrist in the rig's own frames (flexion, radial deviation) [deg]:", ""]
+    for n, t in hands.items():
+        for hand, r in t.get("rig_wrist_deg", {}).items():
+            if r["flagged_radial_median_max"]:
+                lines.append(f"- {n} {hand}: hanging median {r['hanging_median']}, flagged frames' radial "
+                             f"deviation median / max {r['flagged_radial_median_max']}")  # fmt: skip
+    return "\n".join(lines) + "\n"
+
+
 def pct(pairs) -> float:
     a = sum(p[0] for p in pairs)
     b = sum(p[1] for p in pairs)
@@ -224,10 +378,10 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     warnings.simplefilter("ignore")  # the readers' notes (60 Hz assumed, the extra row...)
     args.out.mkdir(parents=True, exist_ok=True)
-    sensed, mocap = sensed_study(), mocap_study()
-    (args.out / "tables.md").write_text(tables(sensed, mocap), encoding="utf-8")
+    sensed, mocap, hands = sensed_study(), mocap_study(), hand_study()
+    (args.out / "tables.md").write_text(tables(sensed, mocap) + "\n" + hand_table(hands), encoding="utf-8")
     (args.out / "results.json").write_text(
-        json.dumps({"sensed": sensed, "mocap": mocap}, indent=1), encoding="utf-8"
+        json.dumps({"sensed": sensed, "mocap": mocap, "hands": hands}, indent=1), encoding="utf-8"
     )
     written = [] if args.no_pictures else pictures(sensed, args.out)
     files = sensed["files"]
