@@ -758,3 +758,32 @@ def test_fast_decimal_reader_rejects_what_is_not_a_number(tokens, edits):
 def test_units_table():
     assert UNITS["cmu"] == pytest.approx(0.0254 / 0.45)
     assert set(UNITS) == {"m", "cm", "mm", "inch", "cmu"}
+
+
+# --- the body's medians, without np.median (whose NaN check imports numpy.ma) ---------------------------
+
+_FLOATS = st.floats(allow_nan=True, allow_infinity=True, width=64)
+
+
+@settings(deadline=None, max_examples=300)
+@given(st.lists(st.one_of(_FLOATS, st.sampled_from([0.0, -0.0, 1.0, 1.0, 2.5])), min_size=1, max_size=80))
+def test_the_body_median_is_np_median_bit_for_bit(values):
+    from motionsphere.io.bvh_units import _median
+
+    a = np.array(values)
+    with np.errstate(all="ignore"):
+        expected = float(np.median(a))
+    got = _median(a)
+    if math.isnan(expected):
+        assert math.isnan(got)
+    else:
+        assert np.float64(got).tobytes() == np.float64(expected).tobytes()  # -0.0 and 0.0 told apart
+
+
+@pytest.mark.parametrize("n_frames", [1, 2, 63, 64, 65, 127, 128, 2752, 50_000])
+def test_the_body_sampled_frames_are_np_unique(n_frames):
+    from motionsphere.io.bvh_units import _SAMPLE_FRAMES, _distinct
+
+    picked = np.linspace(0, n_frames - 1, min(n_frames, _SAMPLE_FRAMES)).round().astype(np.int64)
+    np.testing.assert_array_equal(_distinct(picked), np.unique(picked))
+    np.testing.assert_array_equal(_distinct(np.array([0, 0, 1, 3, 3, 3, 7])), [0, 1, 3, 7])
