@@ -2,8 +2,8 @@
 
 ``kinematics`` is below ``io`` in the layer order: :mod:`motionsphere.io.calibration_files` installs a
 :class:`CalibrationFiles` here when :mod:`motionsphere.io` is imported (until then, ``import
-motionsphere`` installs functions that import it on their first call), and the calibration calls it. This module imports nothing heavy, so that
-the installation costs ``import motionsphere`` nothing.
+motionsphere`` installs functions that import it on their first call), and the calibration calls it.
+This module imports nothing heavy, so that the installation costs ``import motionsphere`` nothing.
 """
 
 from __future__ import annotations
