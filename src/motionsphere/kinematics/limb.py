@@ -18,6 +18,7 @@ from .._cache import Memo
 from ..errors import MotionValueError
 from ..motion import Motion
 from ..rotations import cross, quat_apply, quat_conjugate, quat_from_axis_angle, quat_multiply
+from .limit_kernels import ALLOWS_TOL_MAX, _cone_quick_axes, _quick_constants
 from .two_bone import (
     _ABS_EPS,
     _REL_EPS,
@@ -536,6 +537,43 @@ def _align(e1: Vec, w1: Vec, u: Vec, v: Vec) -> Quat:
     return _qmul(q2, q1)
 
 
+def _quick_pencil(lim: Any, p_inv: Quat, g: Quat, axis: Vec, u_len: Array) -> Any:
+    """The quick chart of a cone limit (:func:`.limit_kernels._cone_quick`) on the swivelled rotations
+    ``p_inv ⊗ spin(u, ψ) ⊗ g`` of each row (m,), or None where it does not apply (not a cone, a
+    narrow cone). The rotations are the pencil ``cos(ψ/2)·A + sin(ψ/2)·B`` with ``A = p_inv ⊗ g`` and
+    ``B = p_inv ⊗ (0, u/|u|) ⊗ g``: A and B are put on the cone's axes once, so a swivel costs
+    8 products instead of two quaternion products and the axes. The chart differs from the quick
+    chart of the rotations themselves by a few ulp, far inside its margin of 1e-9: where it is
+    certain, its answer is the kernel's (``JointLimit._allows``) on the rotations themselves.
+
+    Returns ``chart(c, s, rows) -> (ok, certain)`` for the half-angle cosines and sines ``c``, ``s``
+    (k,) of the rows ``rows`` (k indices, or a slice).
+    """
+    if lim.kind != "cone" or _VIOLATION_TOL > ALLOWS_TOL_MAX:
+        return None
+    P = lim._params
+    K = _quick_constants(P)
+    if K is None:
+        return None
+    spin_axis = (0.0, *(c / u_len for c in axis))
+    a = _on_cone_axes(_qmul(p_inv, g), P)
+    b = _on_cone_axes(_qmul(p_inv, _qmul(spin_axis, g)), P)
+
+    def chart(c: Array, s: Array, rows: NDArray[np.int64] | slice) -> tuple[NDArray[np.bool_], ...]:
+        w, v1, v2, p = (c * ca[rows] + s * cb[rows] for ca, cb in zip(a, b, strict=True))
+        sign = np.where(w < 0.0, -1.0, 1.0)
+        return _cone_quick_axes(w * sign, v1 * sign, v2 * sign, p * sign, P, K)
+
+    return chart
+
+
+def _on_cone_axes(q: Quat, P: Any) -> Quat:
+    """Quaternions (w, x, y, z) as (w, v·a1, v·a2, v·b) on a cone's swing axes and bone, any sign."""
+    (a1x, a1y, a1z), (a2x, a2y, a2z), (bx, by, bz) = P.a1, P.a2, P.b
+    w, x, y, z = q
+    return (w, x * a1x + y * a1y + z * a1z, x * a2x + y * a2y + z * a2z, x * bx + y * by + z * bz)
+
+
 def _swivel(p_rot: Array, g_a: Array, u: Array, lim: Any) -> tuple[Array, NDArray[np.bool_]]:
     """Swivel angles (m,) [rad] about the reach axes ``u`` putting the upper joint inside its limits.
 
@@ -573,8 +611,18 @@ def _swivel(p_rot: Array, g_a: Array, u: Array, lim: Any) -> tuple[Array, NDArra
     def violation(angles: Array, rows: NDArray[np.int64]) -> Array:
         return np.asarray(lim.violation(_stacked(rotations(angles, rows), len(rows))), dtype=np.float64)
 
+    pencil = _quick_pencil(lim, p_inv, g, axis, u_len)
+
     def valid(angles: Array, rows: NDArray[np.int64] | slice) -> NDArray[np.bool_]:
-        return lim._allows(rotations(angles, rows), _VIOLATION_TOL)
+        if pencil is None:
+            return lim._allows(rotations(angles, rows), _VIOLATION_TOL)
+        half = 0.5 * angles
+        ok, certain = pencil(np.cos(half), np.sin(half), rows)
+        if not certain.all():  # the rotations themselves, as JointLimit._allows takes them
+            open_ = np.flatnonzero(~certain)
+            at = open_ if isinstance(rows, slice) else rows[open_]
+            ok[open_] = lim._allows(rotations(angles[open_], at), _VIOLATION_TOL)
+        return ok
 
     inside = np.zeros(m)
     outside = np.zeros(m)

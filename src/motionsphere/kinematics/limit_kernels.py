@@ -525,9 +525,14 @@ def _cone_quick(w, x, y, z, P: _ConeParams) -> tuple[NDArray[np.bool_], NDArray[
     K = _quick_constants(P)
     if K is None:
         return None
+    return _cone_quick_axes(*_cone_axes(w, x, y, z, P), P, K)
+
+
+def _cone_quick_axes(wa, v1, v2, p, P: _ConeParams, K: tuple[float, ...]) -> tuple[NDArray[np.bool_], ...]:
+    """:func:`_cone_quick` of rotations given on the cone's axes as :func:`_cone_axes` gives them
+    (``wa >= 0``), with the cone's :func:`_quick_constants` ``K``."""
     free_twist, c_in, s_in, c_reg, s_reg, c_tlo, s_tlo, c_thi, s_thi, c_olo, s_olo, c_ohi, s_ohi = K
-    shape = np.shape(w)
-    wa, v1, v2, p = _cone_axes(w, x, y, z, P)
+    shape = np.shape(wa)
     sv = np.sqrt(v1 * v1 + v2 * v2)
     n = np.sqrt(wa * wa + p * p)
     # swing α = 2·atan2(sv, n): inside the inner circle, regular (away from π)
