@@ -100,6 +100,19 @@ def test_a_rebuild_with_non_unit_joints_is_validated_like_replace(motion):
     assert not np.array_equal(via.local_rotations, rot)
 
 
+@pytest.mark.parametrize("joints", [["r_upper_arm", "r_lower_arm", "r_hand"], ["r_hand", "r_upper_arm"], []])
+def test_the_rebuild_checks_the_given_joints_as_a_range_or_not(motion, joints):
+    sk = motion.skeleton
+    idx = [sk.index(j) for j in joints]
+    rot = np.array(motion.local_rotations)
+    rot[:, idx] *= 1.0 + 1e-6
+    rot.setflags(write=False)
+    via = motion._with_joint_rotations(rot, idx)
+    want = motion.replace(local_rotations=rot)
+    np.testing.assert_array_equal(_bits(via.local_rotations), _bits(want.local_rotations))
+    assert np.array_equal(via.local_rotations, rot) == (not joints)
+
+
 def test_the_violation_alone_is_the_violation_of_the_full_run(motion):
     limits = JointLimits.from_humanoid(ms.humanoid())
     q = motion.local_rotations[:, motion.skeleton.index("r_upper_arm")]

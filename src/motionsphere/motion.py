@@ -257,7 +257,12 @@ class Motion(Memoizing):
         """
         if rotations.shape != self.local_rotations.shape or rotations.flags.writeable:
             return self.replace(local_rotations=rotations)
-        if not _is_unit(rotations[:, joints]):
+        joints = sorted(int(j) for j in joints)
+        if joints and joints == list(range(joints[0], joints[-1] + 1)):  # a range: a view, no gather
+            changed = rotations[:, joints[0] : joints[-1] + 1]
+        else:
+            changed = rotations[:, joints]
+        if not _is_unit(changed):
             return self.replace(local_rotations=rotations)  # renormalises, as replace() does
         new = object.__new__(Motion)
         for f in dataclasses.fields(self):

@@ -212,9 +212,9 @@ def _with_rotations(
     rot = np.array(motion.local_rotations)
     for ch, sol, *own in solved:
         at = own[0] if own else idx
-        rot[at, ch.upper] = sol.upper
-        rot[at, ch.mid] = sol.mid
-        rot[at, ch.end] = sol.end
+        for j, q in ((ch.upper, sol.upper), (ch.mid, sol.mid), (ch.end, sol.end)):
+            for i, c in enumerate(q):
+                rot[at, j, i] = c
     rot.setflags(write=False)  # read-only and unit: Motion takes it as it is (no renormalisation)
     joints = sorted({j for ch, *_ in solved for j in (ch.upper, ch.mid, ch.end)})
     return motion._with_joint_rotations(rot, joints)  # checks only the chain joints

@@ -165,9 +165,9 @@ def _translations(motion: Motion, idx: NDArray[np.int64] | slice, j: int) -> Arr
 
 @dataclass(frozen=True)
 class _LimbSolution:
-    upper: Array  # (n, 4) local rotations
-    mid: Array
-    end: Array
+    upper: Quat  # local rotations (n,) per component, in the hemisphere of the motion's own
+    mid: Quat
+    end: Quat
     reached: NDArray[np.bool_]
 
 
@@ -438,13 +438,10 @@ def _upper_inside(lim_a: Any, p_rot: Quat, g_a: Quat, q_a: Quat, u: Vec) -> tupl
     return g_a, q_a
 
 
-def _same_side(q: Quat, q0: Quat, n: int) -> Array:
-    """``q`` (n, 4) in the hemisphere of ``q0``, so that the edited series has no sign jumps."""
-    out = _stacked(q, n)
-    flip = _qdot(q, q0) < 0.0
-    if np.any(flip):
-        out[np.broadcast_to(flip, (n,))] *= -1.0
-    return out
+def _same_side(q: Quat, q0: Quat) -> Quat:
+    """``q`` in the hemisphere of ``q0`` (components (n,)), so that the edited series has no sign jumps."""
+    sign = np.where(_qdot(q, q0) < 0.0, -1.0, 1.0)
+    return tuple(c * sign for c in q)
 
 
 def _solve_limb(
@@ -505,7 +502,7 @@ def _solve_limb(
     tip = _add(cur.a, _qapply(g_a, tip_local))
     miss = _sub(tip, target)
     reached = np.sqrt(_vdot(miss, miss)) < tol
-    upper, mid, end = (_same_side(q, q0, n) for q, q0 in ((q_a, q_a0), (q_b, q_b0), (q_c, q_c0)))
+    upper, mid, end = (_same_side(q, q0) for q, q0 in ((q_a, q_a0), (q_b, q_b0), (q_c, q_c0)))
     return _LimbSolution(upper, mid, end, reached)
 
 
