@@ -150,3 +150,40 @@ def test_component_arithmetic_is_the_rotations_modules(seed, n, scale):
     same(limb._vcross(V, C), cross(v, np.broadcast_to(c, v.shape)))
     assert _bits(limb._vdot(V, V)).tobytes() == _bits(_dot(v, v)).tobytes()
     assert _bits(limb._qdot(A, B)).tobytes() == _bits(_dot(a, b)).tobytes()
+
+
+def _swivelled(p_rot, g_a, u, psi):
+    """The upper joint's rotations after swivels ``psi`` (m,), as ``limb._swivel`` builds them."""
+    spin = np.concatenate((np.cos(0.5 * psi)[:, None], np.sin(0.5 * psi)[:, None] * u), axis=1)
+    spin[:, 1:] /= np.linalg.norm(u, axis=1, keepdims=True)
+    return quat_multiply(quat_conjugate(p_rot), quat_multiply(spin, g_a))
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), joint=st.sampled_from(["r_upper_arm", "l_upper_arm", "r_upper_leg"]),
+       anatomy=st.booleans(), u_scale=st.sampled_from([1.0, 0.3, 7.0]))  # fmt: skip
+def test_the_swivel_pencil_answers_as_the_limit_does(seed, joint, anatomy, u_scale):
+    """The quick chart of cos(ψ/2)·A + sin(ψ/2)·B: where it is certain, the answer of
+    JointLimit._allows on the swivelled rotations themselves; on swivels all around the circle
+    and within 1e-14 .. 1e-3 rad of the swivel search's boundaries."""
+    rng = np.random.default_rng(seed)
+    lim = JointLimits.from_humanoid(ms.humanoid(), anatomy=anatomy)[joint]
+    m = 300
+    p_rot, g_a = (q / np.linalg.norm(q, axis=1, keepdims=True) for q in rng.normal(size=(2, m, 4)))
+    u = rng.normal(size=(m, 3))
+    u *= u_scale / np.linalg.norm(u, axis=1, keepdims=True)
+    psi, found = limb._swivel(p_rot, g_a, u, lim)
+    near = psi + rng.choice([-1.0, 1.0], m) * 10.0 ** rng.uniform(-14, -3, m)
+    chart = limb._quick_pencil(lim, limb._cols(quat_conjugate(p_rot)), limb._cols(g_a), limb._cols(u),
+                               np.linalg.norm(u, axis=-1))  # fmt: skip
+    assert chart is not None
+    for angles in (rng.uniform(-np.pi, np.pi, m), psi, near):
+        half = 0.5 * angles
+        ok, certain = chart(np.cos(half), np.sin(half), slice(None))
+        want = lim.violation(_swivelled(p_rot, g_a, u, angles)) <= limb._VIOLATION_TOL
+        assert np.array_equal(ok[certain], want[certain])
+        assert certain.mean() > 0.9
+        rows = rng.permutation(m)[: m // 2]
+        ok_r, certain_r = chart(np.cos(half[rows]), np.sin(half[rows]), rows)
+        assert np.array_equal(ok_r, ok[rows]) and np.array_equal(certain_r, certain[rows])
+    assert lim._allows(limb._stacked(limb._cols(_swivelled(p_rot, g_a, u, psi)), m)[found], 1e-12).all()
