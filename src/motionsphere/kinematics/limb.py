@@ -544,7 +544,8 @@ def _quick_pencil(lim: Any, p_inv: Quat, g: Quat, axis: Vec, u_len: Array) -> An
     certain, its answer is the kernel's (``JointLimit._allows``) on the rotations themselves.
 
     Returns ``chart(c, s, rows) -> (ok, certain)`` for the half-angle cosines and sines ``c``, ``s``
-    (k,) of the rows ``rows`` (k indices, or a slice).
+    of the rows ``rows`` (k indices, or a slice): (k,) each, or (a, 1) for a grid of ``a`` swivels
+    on every row, answered (a, k).
     """
     if lim.kind != "cone" or _VIOLATION_TOL > ALLOWS_TOL_MAX:
         return None
@@ -621,6 +622,18 @@ def _swivel(p_rot: Array, g_a: Array, u: Array, lim: Any) -> tuple[Array, NDArra
             ok[open_] = lim._allows(rotations(angles[open_], at), _VIOLATION_TOL)
         return ok
 
+    def valid_grid(angles: Array, rows: NDArray[np.int64]) -> NDArray[np.bool_]:
+        """``valid`` of every swivel of ``angles`` (a,) on every row of ``rows`` (k,): (a, k)."""
+        if pencil is None:
+            ok = valid(np.repeat(angles, rows.size), np.tile(rows, angles.size))
+            return ok.reshape(angles.size, rows.size)
+        half = 0.5 * angles
+        ok, certain = pencil(np.cos(half)[:, None], np.sin(half)[:, None], rows)
+        if not certain.all():
+            ia, ik = np.nonzero(~certain)
+            ok[ia, ik] = lim._allows(rotations(angles[ia], rows[ik]), _VIOLATION_TOL)
+        return ok
+
     inside = np.zeros(m)
     outside = np.zeros(m)
     found = np.zeros(m, dtype=bool)
@@ -633,8 +646,7 @@ def _swivel(p_rot: Array, g_a: Array, u: Array, lim: Any) -> tuple[Array, NDArra
             break
         # candidates ordered by distance from the hint: +k1, -k1, +k2, -k2, ...
         angles = np.stack((ks, -ks), axis=1).reshape(-1) * step
-        ok = valid(np.repeat(angles, pending.size), np.tile(pending, len(angles)))
-        ok = ok.reshape(len(angles), pending.size)
+        ok = valid_grid(angles, pending)
         hit = ok.any(axis=0)
         psi_in = angles[np.argmax(ok, axis=0)[hit]]  # the valid candidate closest to the hint
         inside[pending[hit]] = psi_in
