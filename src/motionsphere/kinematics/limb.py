@@ -342,7 +342,11 @@ def _reach_direction(cur: _Current, ch: _Chain, rig: _Rig, target: Vec, pole: Ar
         d = _vdot(w0, ac)
         w0 = (w0[0] - d * ac[0], w0[1] - d * ac[1], w0[2] - d * ac[2])
         u, d_req = _axes(a, target, w0, scale_n)
-        pole_vec = _carried_pole(ac, w0, u, _qapply(cur.p_rot, _cols(ch.body_bend)))
+
+        def body(rows: NDArray[np.int64]) -> Vec:  # the body convention in world, on ``rows``
+            return _qapply(tuple(np.broadcast_to(c, (n,))[rows] for c in cur.p_rot), _cols(ch.body_bend))
+
+        pole_vec = _carried_pole(ac, w0, u, body)
     else:
         pole_vec = _sub(_cols(pole), a)
         u, d_req = _axes(a, target, pole_vec, scale_n)
@@ -372,8 +376,11 @@ def _axes(a: Vec, target: Vec, pole_vec: Vec, scale: Array) -> tuple[Vec, Array]
     return _cols(u), d_req
 
 
-def _carried_pole(u0: Vec, w0: Vec, u: Vec, body: Vec) -> Vec:
-    """:func:`.two_bone._automatic_pole` on components (the body convention given)."""
+def _carried_pole(u0: Vec, w0: Vec, u: Vec, body: Any) -> Vec:
+    """:func:`.two_bone._automatic_pole` on components; ``body(rows)`` gives the body convention on
+    the rows (k,) that lean on it. The others (no lean: ``1·t + 0·b``) are the carried direction
+    ``t`` itself, worked out without the body, except where a component of ``t`` is ±0 (whose
+    sign the sum takes from ``b``)."""
     nz = np.sqrt(_vdot(u0, u0)) > 0
     u0 = tuple(np.where(nz, c0, c) for c0, c in zip(u0, u, strict=True))
     c = _vdot(u0, u)
@@ -387,7 +394,14 @@ def _carried_pole(u0: Vec, w0: Vec, u: Vec, body: Vec) -> Vec:
     wn = np.sqrt(_vdot(wt, wt))
     wt = _unit(wt, np.where(wn > 0, wn, 1.0))
     keep, lean = _automatic_pole_factors(c)
-    return tuple(keep * t + lean * b for t, b in zip(wt, body, strict=True))
+    rows = np.flatnonzero((lean != 0.0) | (wt[0] == 0.0) | (wt[1] == 0.0) | (wt[2] == 0.0))
+    if rows.size == len(lean):
+        return tuple(keep * t + lean * b for t, b in zip(wt, body(rows), strict=True))
+    if rows.size:  # wt is this function's own: changed in place
+        k, ln = keep[rows], lean[rows]
+        for t, b in zip(wt, body(rows), strict=True):
+            t[rows] = k * t[rows] + ln * b
+    return wt  # keep = 1 exactly where lean = 0
 
 
 def _hinge_turn(rig: _Rig, d: Array, h: Array, o_b: Vec, o_c: Vec) -> tuple[Quat, Vec, Vec, Vec]:
