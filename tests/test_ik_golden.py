@@ -125,7 +125,7 @@ def test_the_violation_alone_is_the_violation_of_the_full_run(motion):
 from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
-from motionsphere.kinematics import limb  # noqa: E402
+from motionsphere.kinematics import limb, two_bone  # noqa: E402
 from motionsphere.kinematics.two_bone import _dot  # noqa: E402
 from motionsphere.rotations import cross, quat_apply, quat_conjugate, quat_multiply  # noqa: E402
 
@@ -187,3 +187,37 @@ def test_the_swivel_pencil_answers_as_the_limit_does(seed, joint, anatomy, u_sca
         ok_r, certain_r = chart(np.cos(half[rows]), np.sin(half[rows]), rows)
         assert np.array_equal(ok_r, ok[rows]) and np.array_equal(certain_r, certain[rows])
     assert lim._allows(limb._stacked(limb._cols(_swivelled(p_rot, g_a, u, psi)), m)[found], 1e-12).all()
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 60), opposite=st.floats(0.0, 1.0),
+       zeros=st.floats(0.0, 0.5))  # fmt: skip
+def test_the_carried_pole_is_the_array_forms_bit_for_bit(seed, n, opposite, zeros):
+    """Rows near a half-turn lean on the body convention, the others not (the body is worked out
+    for the leaning rows only); components of ±0 take their sign from the body as the sum does."""
+    rng = np.random.default_rng(seed)
+
+    def unit(a):
+        return a / np.linalg.norm(a, axis=-1, keepdims=True)
+
+    u0, u, body = (unit(rng.normal(size=(n, 3))) for _ in range(3))
+    flip = rng.random(n) < opposite
+    u[flip] = unit(-u0[flip] + 0.3 * rng.normal(size=(int(flip.sum()), 3)))
+    w0 = rng.normal(size=(n, 3))
+    w0 -= _dot(w0, u0)[:, None] * u0
+    flat = rng.random(n) < zeros  # in a coordinate plane: exact zeros in the carried direction
+    for a in (u0, u, w0):
+        a[flat, 1] = 0.0
+    body[flat] *= rng.choice([-1.0, 1.0], (int(flat.sum()), 1))
+    asked = []
+
+    def body_at(rows):
+        asked.append(rows)
+        return limb._cols(body[rows]) if len(rows) else (np.zeros(0),) * 3
+
+    got = limb._carried_pole(limb._cols(u0), limb._cols(w0), limb._cols(u), body_at)
+    want = two_bone._automatic_pole(u0, w0, u, body)
+    assert _bits(limb._stacked(got, n)).tobytes() == _bits(want).tobytes()
+    c = _dot(np.where((np.linalg.norm(u0, axis=1) > 0)[:, None], u0, u), u)
+    leaning = np.flatnonzero(two_bone._automatic_pole_factors(c)[1] != 0.0)
+    assert set(leaning) <= set(np.concatenate(asked + [np.zeros(0, int)]).tolist())
