@@ -78,9 +78,20 @@ def test_reach_all_around_is_bit_for_bit_what_it_was(case):
     np.testing.assert_array_equal(reached, golden[f"{case}/reached"])
 
 
-def test_the_edited_motion_is_the_one_a_full_rebuild_gives(motion):
+@pytest.mark.parametrize("options", [{}, {"limits": None}, {"keep_end_orientation": False},
+                                     {"limits": None, "keep_end_orientation": False}])  # fmt: skip
+@pytest.mark.parametrize("off_unit", [(), ("pelvis", "chest"), ("r_upper_arm", "r_lower_arm", "r_hand")])
+def test_the_edited_motion_is_the_one_a_full_rebuild_gives(motion, options, off_unit):
+    """Also from rotations a little off unit (|q|² = 1 + 8e-13, kept as they are by Motion): the
+    new shoulder (off the trunk's) or the kept hand (off the arm's) is then further off, and the
+    rebuild renormalises as replace() does."""
+    if off_unit:
+        rot = np.array(motion.local_rotations)
+        rot[:, [motion.skeleton.index(j) for j in off_unit]] *= 1.0 + 4e-13
+        motion = motion.replace(local_rotations=rot)
+        np.testing.assert_array_equal(_bits(motion.local_rotations), _bits(rot))
     hand = motion.skeleton.index("r_hand")
-    edited, _ = ms.reach(motion, "r_hand", motion.global_positions[:, hand] + [0.05, 0.0, 0.1])
+    edited, _ = ms.reach(motion, "r_hand", motion.global_positions[:, hand] + [0.05, 0.0, 0.1], **options)
     rebuilt = motion.replace(local_rotations=np.array(edited.local_rotations))
     for name in ("local_rotations", "root_positions"):
         np.testing.assert_array_equal(_bits(getattr(edited, name)), _bits(getattr(rebuilt, name)))
@@ -101,7 +112,7 @@ def test_a_rebuild_with_non_unit_joints_is_validated_like_replace(motion):
 
 
 @pytest.mark.parametrize("joints", [["r_upper_arm", "r_lower_arm", "r_hand"], ["r_hand", "r_upper_arm"], []])
-def test_the_rebuild_checks_the_given_joints_as_a_range_or_not(motion, joints):
+def test_the_rebuild_checks_the_given_joints(motion, joints):
     sk = motion.skeleton
     idx = [sk.index(j) for j in joints]
     rot = np.array(motion.local_rotations)

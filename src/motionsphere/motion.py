@@ -248,21 +248,17 @@ class Motion(Memoizing):
         return dataclasses.replace(self, **changes)
 
     def _with_joint_rotations(self, rotations: NDArray[np.float64], joints: Any) -> Motion:
-        """This motion with new local rotations (F, J, 4) that differ from its own only at ``joints``.
+        """This motion with new local rotations (F, J, 4) whose joints other than ``joints`` are
+        its own or unit by construction (|q|² within a few ulp of 1, which the caller vouches for).
 
         For edits of a few joints over the whole motion (IK): only the rotations of ``joints`` are
-        checked, the rest is this motion's, already valid, so the result is what :meth:`replace`
-        gives, bit for bit, without revalidating every joint of every frame. ``rotations`` must be
-        a read-only array no one else holds.
+        checked, the rest is this motion's, already valid, or needs no check, so the result is what
+        :meth:`replace` gives, bit for bit, without revalidating every joint of every frame.
+        ``rotations`` must be a read-only array no one else holds.
         """
         if rotations.shape != self.local_rotations.shape or rotations.flags.writeable:
             return self.replace(local_rotations=rotations)
-        joints = sorted(int(j) for j in joints)
-        if joints and joints == list(range(joints[0], joints[-1] + 1)):  # a range: a view, no gather
-            changed = rotations[:, joints[0] : joints[-1] + 1]
-        else:
-            changed = rotations[:, joints]
-        if not _is_unit(changed):
+        if not all(_is_unit(rotations[:, int(j)]) for j in joints):  # views, no gathers
             return self.replace(local_rotations=rotations)  # renormalises, as replace() does
         new = object.__new__(Motion)
         for f in dataclasses.fields(self):

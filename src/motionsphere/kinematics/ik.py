@@ -216,8 +216,10 @@ def _with_rotations(
             for i, c in enumerate(q):
                 rot[at, j, i] = c
     rot.setflags(write=False)  # read-only and unit: Motion takes it as it is (no renormalisation)
-    joints = sorted({j for ch, *_ in solved for j in (ch.upper, ch.mid, ch.end)})
-    return motion._with_joint_rotations(rot, joints)  # checks only the chain joints
+    # only the chain joints not unit by construction are checked
+    checked = [j for ch, sol, *_ in solved
+               for j, unit in zip((ch.upper, ch.mid, ch.end), sol.unit, strict=True) if not unit]  # fmt: skip
+    return motion._with_joint_rotations(rot, checked)
 
 
 def reach(

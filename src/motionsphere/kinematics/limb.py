@@ -169,6 +169,9 @@ class _LimbSolution:
     mid: Quat
     end: Quat
     reached: NDArray[np.bool_]
+    #: Whether the upper, mid and end rotations are unit by construction (|q|² within a few ulp of
+    #: 1: a turn about a unit hinge axis, the identity, the motion's own); the others must be checked.
+    unit: tuple[bool, bool, bool] = (False, False, False)
 
 
 def _hinge_model(o_b: Array, o_c: Array, h: Array) -> tuple[Array, Array, Array]:
@@ -517,7 +520,9 @@ def _solve_limb(
     miss = _sub(tip, target)
     reached = np.sqrt(_vdot(miss, miss)) < tol
     upper, mid, end = (_same_side(q, q0) for q, q0 in ((q_a, q_a0), (q_b, q_b0), (q_c, q_c0)))
-    return _LimbSolution(upper, mid, end, reached)
+    hinge_turn = (limits is None or not rig.project_mid) and abs(float(h @ h) - 1.0) <= 1e-15
+    end_unit = end_locked or not keep_end_orientation  # the identity, or the motion's own
+    return _LimbSolution(upper, mid, end, reached, (False, hinge_turn, end_unit))
 
 
 def _align(e1: Vec, w1: Vec, u: Vec, v: Vec) -> Quat:
