@@ -433,7 +433,8 @@ def _hinge_turn(rig: _Rig, d: Array, h: Array, o_b: Vec, o_c: Vec) -> tuple[Quat
 
 def _upper_inside(lim_a: Any, p_rot: Quat, g_a: Quat, q_a: Quat, u: Vec) -> tuple[Quat, Quat]:
     """The upper segment turned about the reach axes where its rotation leaves its limits: the
-    valid swivel nearest the hint, else the nearest allowed rotation. Returns ``(g_a, q_a)``."""
+    valid swivel nearest the hint, else the nearest allowed rotation. Returns ``(g_a, q_a)``: the
+    caller's own arrays (components (n,)), changed in place on those rows."""
     n = len(u[0])
     moved = ~lim_a._allows(q_a, _VIOLATION_TOL)
     if not moved.any():
@@ -448,7 +449,6 @@ def _upper_inside(lim_a: Any, p_rot: Quat, g_a: Quat, q_a: Quat, u: Vec) -> tupl
     if not found.all():  # no valid swivel: the nearest allowed shoulder/hip
         q_new[~found] = lim_a.project(q_new[~found])
     g_new = quat_multiply(p_rows, q_new)
-    q_a, g_a = tuple(np.array(c) for c in q_a), tuple(np.array(c) for c in g_a)
     for i in range(4):
         q_a[i][rows] = q_new[:, i]
         g_a[i][rows] = g_new[:, i]
@@ -508,18 +508,21 @@ def _solve_limb(
         g_a, q_a = _upper_inside(limits[names[ch.upper]], cur.p_rot, g_a, q_a, u)
 
     q_a0, q_b0, q_c0 = cur.q0
-    if end_locked:  # a rigid hand/foot: its only allowed rotation is the identity
-        q_c: Quat = (np.ones(n), np.zeros(n), np.zeros(n), np.zeros(n))
+    if end_locked:  # a rigid hand/foot: its only allowed rotation is the identity, on q_c0's side
+        sign = np.where(q_c0[0] < 0.0, -1.0, 1.0)  # as _same_side: (1, 0, 0, 0)·q_c0 < 0 iff w < 0
+        zero = 0.0 * sign
+        end: Quat = (sign, zero, zero, zero)
     elif keep_end_orientation:
         q_c = _qmul(_qconj(_qmul(g_a, q_b)), cur.end_world)
         if limits is not None:
             q_c = _cols(limits[names[ch.end]].project(_stacked(q_c, n)))
+        end = _same_side(q_c, q_c0)
     else:
-        q_c = q_c0
+        end = q_c0  # the motion's own, on its own side
     tip = _add(cur.a, _qapply(g_a, tip_local))
     miss = _sub(tip, target)
     reached = np.sqrt(_vdot(miss, miss)) < tol
-    upper, mid, end = (_same_side(q, q0) for q, q0 in ((q_a, q_a0), (q_b, q_b0), (q_c, q_c0)))
+    upper, mid = _same_side(q_a, q_a0), _same_side(q_b, q_b0)
     hinge_turn = (limits is None or not rig.project_mid) and abs(float(h @ h) - 1.0) <= 1e-15
     end_unit = end_locked or not keep_end_orientation  # the identity, or the motion's own
     return _LimbSolution(upper, mid, end, reached, (False, hinge_turn, end_unit))
