@@ -29,6 +29,31 @@ from motionsphere.kinematics.ik import EFFECTORS, reach, solve_two_bone
 from motionsphere.kinematics.limits import JointLimits
 
 
+def settle_allocator() -> None:
+    """Put glibc's malloc in the state of a process that has held a large array (a long BVH).
+
+    glibc serves blocks above its mmap threshold (128 KiB at start, raised to the size of the largest
+    mapped block freed so far, at most 32 MiB) by fresh mappings, and gives its heap's free top back
+    to the system beyond twice that. So in a fresh process whether a 20k-frame reach's columns
+    (160 kB each) and rotations (9 MB) come from reused memory or from fresh, faulting pages depends
+    on what the process happened to free before: measured 0 or about 3,300 minor faults per reach,
+    +400-500 ns/frame on this machine, flipped by unrelated changes in the order of allocations.
+    One 32 MB array allocated and freed raises the threshold to 32 MB once and for all, so the
+    figures compare the computations, not the allocator's history.
+    """
+    block = np.ones(4_000_000)
+    del block
+
+
+def minor_faults(fn) -> int:
+    """Minor page faults of one call of ``fn`` (0 when its memory is reused)."""
+    import resource
+
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+    fn()
+    return resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before
+
+
 def best_time(fn, repeats: int) -> float:
     """Best wall time [s] of ``repeats`` calls."""
     best = np.inf
@@ -88,6 +113,7 @@ def bench_reach(n: int, rng: np.random.Generator, repeats: int) -> tuple[float, 
     motion = h.rest_motion(n)
     targets, shoulder = arm_targets(h, n, rng)
     limits = JointLimits.from_humanoid(h) if _has_limits() else None
+    settle_allocator()
     reach(motion, "r_hand", targets, limits=limits or None, model=h)  # warm caches
     out = {}
     for label, lim in (("with limits", limits), ("no limits", None)):
@@ -99,13 +125,14 @@ def bench_reach(n: int, rng: np.random.Generator, repeats: int) -> tuple[float, 
             return reach(motion, "r_hand", targets, limits=lim, model=h)
 
         edited, reached = run()
+        faults = minor_faults(run)
         t = best_time(run, repeats)
         tip = edited.global_positions[:, h.skeleton.index("r_hand")]
         err = np.linalg.norm(tip - targets, axis=1)
         line = (
             f"reach    humanoid r_hand, {n} frames, {label:11s}: {t * 1e3:7.2f} ms = "
             f"{t / n * 1e9:6.0f} ns/solve; reached {reached.mean():.1%}, "
-            f"max |C-T| on reached {err[reached].max():.1e} m"
+            f"max |C-T| on reached {err[reached].max():.1e} m, {faults} page faults"
         )
         if label == "with limits":
             line += f", max limit violation {limits.violations(edited).max():.1e} rad"
@@ -189,6 +216,7 @@ def bench_stages(n: int, rng: np.random.Generator, repeats: int) -> None:
     h = ms.humanoid()
     motion = h.rest_motion(n)
     targets, _ = arm_targets(h, n, rng)
+    settle_allocator()
     spent: dict[str, float] = {}
     swivel_rows = [0]
     originals = {}
@@ -220,8 +248,9 @@ def bench_stages(n: int, rng: np.random.Generator, repeats: int) -> None:
     finally:
         for (mod, name), fn in originals.items():
             setattr(modules[mod], name, fn)
+    faults = minor_faults(lambda: reach(motion, "r_hand", targets, model=h))
     print(f"stages   reach r_hand, {n} frames, default limits, CPU time best of {repeats} "
-          f"(total {total / n * 1e9:.0f} ns/frame):")  # fmt: skip
+          f"(total {total / n * 1e9:.0f} ns/frame, {faults} page faults a reach):")  # fmt: skip
     for _, name in STAGES:
         if name in best:
             note = f"  ({swivel_rows[0]} rows outside the shoulder's limits)" if name == "_swivel" else ""

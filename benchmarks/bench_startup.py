@@ -23,7 +23,9 @@ Rows:
   measurements); goals load ≤ 0.5 × pybvh, FK ≤ 0.1 × pybvh, peak RSS (load + FK) ≤ 250 MiB.
 * ``reach`` of the right hand, 20,000 frames, one target per frame, default joint limits, against
   the position kernel ``solve_two_bone`` on the same number of targets and ikpy's solver per target;
-  goal ≤ 0.5 µs per frame.
+  goal ≤ 0.5 µs per frame. The child first puts glibc's malloc in the state of a process that has held
+  a large array (``bench_ik.settle_allocator``: otherwise whether a reach's arrays fault in fresh pages
+  depends on the allocation history, +400-500 ns/frame); the row shows the page faults of one reach.
 
 The first-call ``validate`` row of the issue belongs to the Motion-Sphere's validation rewrite and is
 not measured here.
@@ -92,7 +94,7 @@ def _cold_commands(path: Path) -> dict[str, list[str]]:
 def _reach_child(n: int, repeat: int, ikpy_solves: int) -> dict:
     """Run in a child: kernel, reach (default limits, and none), ikpy per solve [s]."""
     import numpy as np
-    from bench_ik import arm_targets, bench_ikpy, best_time
+    from bench_ik import arm_targets, bench_ikpy, best_time, minor_faults, settle_allocator
 
     import motionsphere as ms
     from motionsphere.kinematics.ik import reach, solve_two_bone
@@ -106,7 +108,9 @@ def _reach_child(n: int, repeat: int, ikpy_solves: int) -> dict:
     b0, c0 = a + [0.0, 0.0, -l1], a + [0.0, 0.0, -l1 - l2]
     pole = a + [0.0, -1.0, 0.0]
     out: dict = {}
+    settle_allocator()  # as in a process that has held a large array (see bench_ik.settle_allocator)
     reach(motion, "r_hand", targets)  # warm the caches (rig constants, limits)
+    out["reach_page_faults"] = minor_faults(lambda: reach(motion, "r_hand", targets))
     out["kernel"] = best_time(lambda: solve_two_bone(a, b0, c0, targets, pole, l1, l2), repeat) / n
     out["reach"] = best_time(lambda: reach(motion, "r_hand", targets), repeat) / n
     out["reach_no_limits"] = best_time(lambda: reach(motion, "r_hand", targets, limits=None), repeat) / n
@@ -192,6 +196,7 @@ def main() -> None:
         row("", "", f"ikpy {ikpy * 1e3:.2f} ms/solve", f"1/{ikpy / rr:,.0f}", "", True)
     rn = reach_best["reach_no_limits"]
     row("  same, limits=None", ns(rn), f"kernel {ns(rk)}", f"{rn / rk:.1f}", "", True)
+    row("  page faults of a reach", f"{reach_best['reach_page_faults']:.0f}", "", "", "", True)
 
     print(f"python {sys.version.split()[0]}; best of {args.repeat} x {args.rounds} interleaved rounds\n")
     widths = [max(len(r[i]) for r in rows + [("measure", "ours", "anchor", "ratio", "goal", True)])
