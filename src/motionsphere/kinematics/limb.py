@@ -594,6 +594,56 @@ def _on_cone_axes(q: Quat, P: Any) -> Quat:
     return (w, x * a1x + y * a1y + z * a1z, x * a2x + y * a2y + z * a2z, x * bx + y * by + z * bz)
 
 
+class _SwivelCircle:
+    """The upper joint's local rotations as each row (m,) swivels about its reach axis, and whether
+    they are valid: what :func:`_swivel` asks of a swivel."""
+
+    def __init__(self, p_rot: Array, g_a: Array, u: Array, lim: Any) -> None:
+        self.lim = lim
+        self.p_inv = _cols(quat_conjugate(p_rot))
+        self.g = _cols(g_a)
+        self.axis = _cols(u)
+        self.u_len = np.linalg.norm(u, axis=-1)  # as quat_from_axis_angle normalises the axes
+        self.pencil = _quick_pencil(lim, self.p_inv, self.g, self.axis, self.u_len)
+
+    def rotations(self, angles: Array, rows: NDArray[np.int64] | slice) -> Quat:
+        """The rotations after swivels ``angles`` (k,) of ``rows`` (k,), as
+        :func:`~motionsphere.rotations.quat_from_axis_angle` and two products give them."""
+        half = 0.5 * angles
+        sh, ul = np.sin(half), self.u_len[rows]
+        spin = (np.cos(half), *(sh * c[rows] / ul for c in self.axis))
+        return _qmul(tuple(c[rows] for c in self.p_inv), _qmul(spin, tuple(c[rows] for c in self.g)))
+
+    def violation(self, angles: Array, rows: NDArray[np.int64]) -> Array:
+        """The limit's violation angles [rad] (k,) of those rotations."""
+        q = _stacked(self.rotations(angles, rows), len(rows))
+        return np.asarray(self.lim.violation(q), dtype=np.float64)
+
+    def valid(self, angles: Array, rows: NDArray[np.int64] | slice) -> NDArray[np.bool_]:
+        """Whether the swivels ``angles`` (k,) of ``rows`` are valid (violation <= _VIOLATION_TOL)."""
+        if self.pencil is None:
+            return self.lim._allows(self.rotations(angles, rows), _VIOLATION_TOL)
+        half = 0.5 * angles
+        ok, certain = self.pencil(np.cos(half), np.sin(half), rows)
+        if not certain.all():  # the rotations themselves, as JointLimit._allows takes them
+            open_ = np.flatnonzero(~certain)
+            at = open_ if isinstance(rows, slice) else rows[open_]
+            ok[open_] = self.lim._allows(self.rotations(angles[open_], at), _VIOLATION_TOL)
+        return ok
+
+    def valid_grid(self, angles: Array, rows: NDArray[np.int64]) -> NDArray[np.bool_]:
+        """:meth:`valid` of every swivel of ``angles`` (a,) on every row of ``rows`` (k,): (a, k)."""
+        if self.pencil is None:
+            ok = self.valid(np.repeat(angles, rows.size), np.tile(rows, angles.size))
+            return ok.reshape(angles.size, rows.size)
+        half = 0.5 * angles
+        ok, certain = self.pencil(np.cos(half)[:, None], np.sin(half)[:, None], rows)
+        if not certain.all():
+            ia, ik = np.nonzero(~certain)
+            ok[ia, ik] = self.lim._allows(self.rotations(angles[ia], rows[ik]), _VIOLATION_TOL)
+        return ok
+
+
 def _swivel(p_rot: Array, g_a: Array, u: Array, lim: Any) -> tuple[Array, NDArray[np.bool_]]:
     """Swivel angles (m,) [rad] about the reach axes ``u`` putting the upper joint inside its limits.
 
@@ -615,46 +665,8 @@ def _swivel(p_rot: Array, g_a: Array, u: Array, lim: Any) -> tuple[Array, NDArra
     """
     m = len(u)
     step = 2.0 * np.pi / _SWIVEL_SAMPLES
-    p_inv = _cols(quat_conjugate(p_rot))
-    g = _cols(g_a)
-    axis = _cols(u)
-    u_len = np.linalg.norm(u, axis=-1)  # as quat_from_axis_angle normalises the axes
-
-    def rotations(angles: Array, rows: NDArray[np.int64] | slice) -> Quat:
-        """The upper joint's local rotations after swivels ``angles`` (k,) of ``rows`` (k,), as
-        :func:`~motionsphere.rotations.quat_from_axis_angle` and two products give them."""
-        half = 0.5 * angles
-        sh, ul = np.sin(half), u_len[rows]
-        spin = (np.cos(half), *(sh * c[rows] / ul for c in axis))
-        return _qmul(tuple(c[rows] for c in p_inv), _qmul(spin, tuple(c[rows] for c in g)))
-
-    def violation(angles: Array, rows: NDArray[np.int64]) -> Array:
-        return np.asarray(lim.violation(_stacked(rotations(angles, rows), len(rows))), dtype=np.float64)
-
-    pencil = _quick_pencil(lim, p_inv, g, axis, u_len)
-
-    def valid(angles: Array, rows: NDArray[np.int64] | slice) -> NDArray[np.bool_]:
-        if pencil is None:
-            return lim._allows(rotations(angles, rows), _VIOLATION_TOL)
-        half = 0.5 * angles
-        ok, certain = pencil(np.cos(half), np.sin(half), rows)
-        if not certain.all():  # the rotations themselves, as JointLimit._allows takes them
-            open_ = np.flatnonzero(~certain)
-            at = open_ if isinstance(rows, slice) else rows[open_]
-            ok[open_] = lim._allows(rotations(angles[open_], at), _VIOLATION_TOL)
-        return ok
-
-    def valid_grid(angles: Array, rows: NDArray[np.int64]) -> NDArray[np.bool_]:
-        """``valid`` of every swivel of ``angles`` (a,) on every row of ``rows`` (k,): (a, k)."""
-        if pencil is None:
-            ok = valid(np.repeat(angles, rows.size), np.tile(rows, angles.size))
-            return ok.reshape(angles.size, rows.size)
-        half = 0.5 * angles
-        ok, certain = pencil(np.cos(half)[:, None], np.sin(half)[:, None], rows)
-        if not certain.all():
-            ia, ik = np.nonzero(~certain)
-            ok[ia, ik] = lim._allows(rotations(angles[ia], rows[ik]), _VIOLATION_TOL)
-        return ok
+    circle = _SwivelCircle(p_rot, g_a, u, lim)
+    valid, valid_grid, violation = circle.valid, circle.valid_grid, circle.violation
 
     inside = np.zeros(m)
     outside = np.zeros(m)
