@@ -78,9 +78,20 @@ def test_reach_all_around_is_bit_for_bit_what_it_was(case):
     np.testing.assert_array_equal(reached, golden[f"{case}/reached"])
 
 
-def test_the_edited_motion_is_the_one_a_full_rebuild_gives(motion):
+@pytest.mark.parametrize("options", [{}, {"limits": None}, {"keep_end_orientation": False},
+                                     {"limits": None, "keep_end_orientation": False}])  # fmt: skip
+@pytest.mark.parametrize("off_unit", [(), ("pelvis", "chest"), ("r_upper_arm", "r_lower_arm", "r_hand")])
+def test_the_edited_motion_is_the_one_a_full_rebuild_gives(motion, options, off_unit):
+    """Also from rotations a little off unit (|q|² = 1 + 8e-13, kept as they are by Motion): the
+    new shoulder (off the trunk's) or the kept hand (off the arm's) is then further off, and the
+    rebuild renormalises as replace() does."""
+    if off_unit:
+        rot = np.array(motion.local_rotations)
+        rot[:, [motion.skeleton.index(j) for j in off_unit]] *= 1.0 + 4e-13
+        motion = motion.replace(local_rotations=rot)
+        np.testing.assert_array_equal(_bits(motion.local_rotations), _bits(rot))
     hand = motion.skeleton.index("r_hand")
-    edited, _ = ms.reach(motion, "r_hand", motion.global_positions[:, hand] + [0.05, 0.0, 0.1])
+    edited, _ = ms.reach(motion, "r_hand", motion.global_positions[:, hand] + [0.05, 0.0, 0.1], **options)
     rebuilt = motion.replace(local_rotations=np.array(edited.local_rotations))
     for name in ("local_rotations", "root_positions"):
         np.testing.assert_array_equal(_bits(getattr(edited, name)), _bits(getattr(rebuilt, name)))
@@ -100,6 +111,19 @@ def test_a_rebuild_with_non_unit_joints_is_validated_like_replace(motion):
     assert not np.array_equal(via.local_rotations, rot)
 
 
+@pytest.mark.parametrize("joints", [["r_upper_arm", "r_lower_arm", "r_hand"], ["r_hand", "r_upper_arm"], []])
+def test_the_rebuild_checks_the_given_joints(motion, joints):
+    sk = motion.skeleton
+    idx = [sk.index(j) for j in joints]
+    rot = np.array(motion.local_rotations)
+    rot[:, idx] *= 1.0 + 1e-6
+    rot.setflags(write=False)
+    via = motion._with_joint_rotations(rot, idx)
+    want = motion.replace(local_rotations=rot)
+    np.testing.assert_array_equal(_bits(via.local_rotations), _bits(want.local_rotations))
+    assert np.array_equal(via.local_rotations, rot) == (not joints)
+
+
 def test_the_violation_alone_is_the_violation_of_the_full_run(motion):
     limits = JointLimits.from_humanoid(ms.humanoid())
     q = motion.local_rotations[:, motion.skeleton.index("r_upper_arm")]
@@ -112,7 +136,7 @@ def test_the_violation_alone_is_the_violation_of_the_full_run(motion):
 from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
-from motionsphere.kinematics import limb  # noqa: E402
+from motionsphere.kinematics import limb, two_bone  # noqa: E402
 from motionsphere.kinematics.two_bone import _dot  # noqa: E402
 from motionsphere.rotations import cross, quat_apply, quat_conjugate, quat_multiply  # noqa: E402
 
@@ -137,3 +161,74 @@ def test_component_arithmetic_is_the_rotations_modules(seed, n, scale):
     same(limb._vcross(V, C), cross(v, np.broadcast_to(c, v.shape)))
     assert _bits(limb._vdot(V, V)).tobytes() == _bits(_dot(v, v)).tobytes()
     assert _bits(limb._qdot(A, B)).tobytes() == _bits(_dot(a, b)).tobytes()
+
+
+def _swivelled(p_rot, g_a, u, psi):
+    """The upper joint's rotations after swivels ``psi`` (m,), as ``limb._swivel`` builds them."""
+    spin = np.concatenate((np.cos(0.5 * psi)[:, None], np.sin(0.5 * psi)[:, None] * u), axis=1)
+    spin[:, 1:] /= np.linalg.norm(u, axis=1, keepdims=True)
+    return quat_multiply(quat_conjugate(p_rot), quat_multiply(spin, g_a))
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), joint=st.sampled_from(["r_upper_arm", "l_upper_arm", "r_upper_leg"]),
+       anatomy=st.booleans(), u_scale=st.sampled_from([1.0, 0.3, 7.0]))  # fmt: skip
+def test_the_swivel_pencil_answers_as_the_limit_does(seed, joint, anatomy, u_scale):
+    """The quick chart of cos(ψ/2)·A + sin(ψ/2)·B: where it is certain, the answer of
+    JointLimit._allows on the swivelled rotations themselves; on swivels all around the circle
+    and within 1e-14 .. 1e-3 rad of the swivel search's boundaries."""
+    rng = np.random.default_rng(seed)
+    lim = JointLimits.from_humanoid(ms.humanoid(), anatomy=anatomy)[joint]
+    m = 300
+    p_rot, g_a = (q / np.linalg.norm(q, axis=1, keepdims=True) for q in rng.normal(size=(2, m, 4)))
+    u = rng.normal(size=(m, 3))
+    u *= u_scale / np.linalg.norm(u, axis=1, keepdims=True)
+    psi, found = limb._swivel(p_rot, g_a, u, lim)
+    near = psi + rng.choice([-1.0, 1.0], m) * 10.0 ** rng.uniform(-14, -3, m)
+    chart = limb._quick_pencil(lim, limb._cols(quat_conjugate(p_rot)), limb._cols(g_a), limb._cols(u),
+                               np.linalg.norm(u, axis=-1))  # fmt: skip
+    assert chart is not None
+    for angles in (rng.uniform(-np.pi, np.pi, m), psi, near):
+        half = 0.5 * angles
+        ok, certain = chart(np.cos(half), np.sin(half), slice(None))
+        want = lim.violation(_swivelled(p_rot, g_a, u, angles)) <= limb._VIOLATION_TOL
+        assert np.array_equal(ok[certain], want[certain])
+        assert certain.mean() > 0.9
+        rows = rng.permutation(m)[: m // 2]
+        ok_r, certain_r = chart(np.cos(half[rows]), np.sin(half[rows]), rows)
+        assert np.array_equal(ok_r, ok[rows]) and np.array_equal(certain_r, certain[rows])
+    assert lim._allows(limb._stacked(limb._cols(_swivelled(p_rot, g_a, u, psi)), m)[found], 1e-12).all()
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 60), opposite=st.floats(0.0, 1.0),
+       zeros=st.floats(0.0, 0.5))  # fmt: skip
+def test_the_carried_pole_is_the_array_forms_bit_for_bit(seed, n, opposite, zeros):
+    """Rows near a half-turn lean on the body convention, the others not (the body is worked out
+    for the leaning rows only); components of ±0 take their sign from the body as the sum does."""
+    rng = np.random.default_rng(seed)
+
+    def unit(a):
+        return a / np.linalg.norm(a, axis=-1, keepdims=True)
+
+    u0, u, body = (unit(rng.normal(size=(n, 3))) for _ in range(3))
+    flip = rng.random(n) < opposite
+    u[flip] = unit(-u0[flip] + 0.3 * rng.normal(size=(int(flip.sum()), 3)))
+    w0 = rng.normal(size=(n, 3))
+    w0 -= _dot(w0, u0)[:, None] * u0
+    flat = rng.random(n) < zeros  # in a coordinate plane: exact zeros in the carried direction
+    for a in (u0, u, w0):
+        a[flat, 1] = 0.0
+    body[flat] *= rng.choice([-1.0, 1.0], (int(flat.sum()), 1))
+    asked = []
+
+    def body_at(rows):
+        asked.append(rows)
+        return limb._cols(body[rows]) if len(rows) else (np.zeros(0),) * 3
+
+    got = limb._carried_pole(limb._cols(u0), limb._cols(w0), limb._cols(u), body_at)
+    want = two_bone._automatic_pole(u0, w0, u, body)
+    assert _bits(limb._stacked(got, n)).tobytes() == _bits(want).tobytes()
+    c = _dot(np.where((np.linalg.norm(u0, axis=1) > 0)[:, None], u0, u), u)
+    leaning = np.flatnonzero(two_bone._automatic_pole_factors(c)[1] != 0.0)
+    assert set(leaning) <= set(np.concatenate(asked + [np.zeros(0, int)]).tolist())

@@ -18,6 +18,7 @@ from .._cache import Memo
 from ..errors import MotionValueError
 from ..motion import Motion
 from ..rotations import cross, quat_apply, quat_conjugate, quat_from_axis_angle, quat_multiply
+from .limit_kernels import ALLOWS_TOL_MAX, _cone_quick_axes, _quick_constants
 from .two_bone import (
     _ABS_EPS,
     _REL_EPS,
@@ -164,10 +165,13 @@ def _translations(motion: Motion, idx: NDArray[np.int64] | slice, j: int) -> Arr
 
 @dataclass(frozen=True)
 class _LimbSolution:
-    upper: Array  # (n, 4) local rotations
-    mid: Array
-    end: Array
+    upper: Quat  # local rotations (n,) per component, in the hemisphere of the motion's own
+    mid: Quat
+    end: Quat
     reached: NDArray[np.bool_]
+    #: Whether the upper, mid and end rotations are unit by construction (|q|² within a few ulp of
+    #: 1: a turn about a unit hinge axis, the identity, the motion's own); the others must be checked.
+    unit: tuple[bool, bool, bool] = (False, False, False)
 
 
 def _hinge_model(o_b: Array, o_c: Array, h: Array) -> tuple[Array, Array, Array]:
@@ -341,7 +345,11 @@ def _reach_direction(cur: _Current, ch: _Chain, rig: _Rig, target: Vec, pole: Ar
         d = _vdot(w0, ac)
         w0 = (w0[0] - d * ac[0], w0[1] - d * ac[1], w0[2] - d * ac[2])
         u, d_req = _axes(a, target, w0, scale_n)
-        pole_vec = _carried_pole(ac, w0, u, _qapply(cur.p_rot, _cols(ch.body_bend)))
+
+        def body(rows: NDArray[np.int64]) -> Vec:  # the body convention in world, on ``rows``
+            return _qapply(tuple(np.broadcast_to(c, (n,))[rows] for c in cur.p_rot), _cols(ch.body_bend))
+
+        pole_vec = _carried_pole(ac, w0, u, body)
     else:
         pole_vec = _sub(_cols(pole), a)
         u, d_req = _axes(a, target, pole_vec, scale_n)
@@ -371,8 +379,11 @@ def _axes(a: Vec, target: Vec, pole_vec: Vec, scale: Array) -> tuple[Vec, Array]
     return _cols(u), d_req
 
 
-def _carried_pole(u0: Vec, w0: Vec, u: Vec, body: Vec) -> Vec:
-    """:func:`.two_bone._automatic_pole` on components (the body convention given)."""
+def _carried_pole(u0: Vec, w0: Vec, u: Vec, body: Any) -> Vec:
+    """:func:`.two_bone._automatic_pole` on components; ``body(rows)`` gives the body convention on
+    the rows (k,) that lean on it. The others (no lean: ``1·t + 0·b``) are the carried direction
+    ``t`` itself, worked out without the body, except where a component of ``t`` is ±0 (whose
+    sign the sum takes from ``b``)."""
     nz = np.sqrt(_vdot(u0, u0)) > 0
     u0 = tuple(np.where(nz, c0, c) for c0, c in zip(u0, u, strict=True))
     c = _vdot(u0, u)
@@ -386,7 +397,14 @@ def _carried_pole(u0: Vec, w0: Vec, u: Vec, body: Vec) -> Vec:
     wn = np.sqrt(_vdot(wt, wt))
     wt = _unit(wt, np.where(wn > 0, wn, 1.0))
     keep, lean = _automatic_pole_factors(c)
-    return tuple(keep * t + lean * b for t, b in zip(wt, body, strict=True))
+    rows = np.flatnonzero((lean != 0.0) | (wt[0] == 0.0) | (wt[1] == 0.0) | (wt[2] == 0.0))
+    if rows.size == len(lean):
+        return tuple(keep * t + lean * b for t, b in zip(wt, body(rows), strict=True))
+    if rows.size:  # wt is this function's own: changed in place
+        k, ln = keep[rows], lean[rows]
+        for t, b in zip(wt, body(rows), strict=True):
+            t[rows] = k * t[rows] + ln * b
+    return wt  # keep = 1 exactly where lean = 0
 
 
 def _hinge_turn(rig: _Rig, d: Array, h: Array, o_b: Vec, o_c: Vec) -> tuple[Quat, Vec, Vec, Vec]:
@@ -415,7 +433,8 @@ def _hinge_turn(rig: _Rig, d: Array, h: Array, o_b: Vec, o_c: Vec) -> tuple[Quat
 
 def _upper_inside(lim_a: Any, p_rot: Quat, g_a: Quat, q_a: Quat, u: Vec) -> tuple[Quat, Quat]:
     """The upper segment turned about the reach axes where its rotation leaves its limits: the
-    valid swivel nearest the hint, else the nearest allowed rotation. Returns ``(g_a, q_a)``."""
+    valid swivel nearest the hint, else the nearest allowed rotation. Returns ``(g_a, q_a)``: the
+    caller's own arrays (components (n,)), changed in place on those rows."""
     n = len(u[0])
     moved = ~lim_a._allows(q_a, _VIOLATION_TOL)
     if not moved.any():
@@ -430,20 +449,16 @@ def _upper_inside(lim_a: Any, p_rot: Quat, g_a: Quat, q_a: Quat, u: Vec) -> tupl
     if not found.all():  # no valid swivel: the nearest allowed shoulder/hip
         q_new[~found] = lim_a.project(q_new[~found])
     g_new = quat_multiply(p_rows, q_new)
-    q_a, g_a = tuple(np.array(c) for c in q_a), tuple(np.array(c) for c in g_a)
     for i in range(4):
         q_a[i][rows] = q_new[:, i]
         g_a[i][rows] = g_new[:, i]
     return g_a, q_a
 
 
-def _same_side(q: Quat, q0: Quat, n: int) -> Array:
-    """``q`` (n, 4) in the hemisphere of ``q0``, so that the edited series has no sign jumps."""
-    out = _stacked(q, n)
-    flip = _qdot(q, q0) < 0.0
-    if np.any(flip):
-        out[np.broadcast_to(flip, (n,))] *= -1.0
-    return out
+def _same_side(q: Quat, q0: Quat) -> Quat:
+    """``q`` in the hemisphere of ``q0`` (components (n,)), so that the edited series has no sign jumps."""
+    sign = np.where(_qdot(q, q0) < 0.0, -1.0, 1.0)
+    return tuple(c * sign for c in q)
 
 
 def _solve_limb(
@@ -493,19 +508,24 @@ def _solve_limb(
         g_a, q_a = _upper_inside(limits[names[ch.upper]], cur.p_rot, g_a, q_a, u)
 
     q_a0, q_b0, q_c0 = cur.q0
-    if end_locked:  # a rigid hand/foot: its only allowed rotation is the identity
-        q_c: Quat = (np.ones(n), np.zeros(n), np.zeros(n), np.zeros(n))
+    if end_locked:  # a rigid hand/foot: its only allowed rotation is the identity, on q_c0's side
+        sign = np.where(q_c0[0] < 0.0, -1.0, 1.0)  # as _same_side: (1, 0, 0, 0)·q_c0 < 0 iff w < 0
+        zero = 0.0 * sign
+        end: Quat = (sign, zero, zero, zero)
     elif keep_end_orientation:
         q_c = _qmul(_qconj(_qmul(g_a, q_b)), cur.end_world)
         if limits is not None:
             q_c = _cols(limits[names[ch.end]].project(_stacked(q_c, n)))
+        end = _same_side(q_c, q_c0)
     else:
-        q_c = q_c0
+        end = q_c0  # the motion's own, on its own side
     tip = _add(cur.a, _qapply(g_a, tip_local))
     miss = _sub(tip, target)
     reached = np.sqrt(_vdot(miss, miss)) < tol
-    upper, mid, end = (_same_side(q, q0, n) for q, q0 in ((q_a, q_a0), (q_b, q_b0), (q_c, q_c0)))
-    return _LimbSolution(upper, mid, end, reached)
+    upper, mid = _same_side(q_a, q_a0), _same_side(q_b, q_b0)
+    hinge_turn = (limits is None or not rig.project_mid) and abs(float(h @ h) - 1.0) <= 1e-15
+    end_unit = end_locked or not keep_end_orientation  # the identity, or the motion's own
+    return _LimbSolution(upper, mid, end, reached, (False, hinge_turn, end_unit))
 
 
 def _align(e1: Vec, w1: Vec, u: Vec, v: Vec) -> Quat:
@@ -536,6 +556,94 @@ def _align(e1: Vec, w1: Vec, u: Vec, v: Vec) -> Quat:
     return _qmul(q2, q1)
 
 
+def _quick_pencil(lim: Any, p_inv: Quat, g: Quat, axis: Vec, u_len: Array) -> Any:
+    """The quick chart of a cone limit (:func:`.limit_kernels._cone_quick`) on the swivelled rotations
+    ``p_inv ⊗ spin(u, ψ) ⊗ g`` of each row (m,), or None where it does not apply (not a cone, a
+    narrow cone). The rotations are the pencil ``cos(ψ/2)·A + sin(ψ/2)·B`` with ``A = p_inv ⊗ g`` and
+    ``B = p_inv ⊗ (0, u/|u|) ⊗ g``: A and B are put on the cone's axes once, so a swivel costs
+    8 products instead of two quaternion products and the axes. The chart differs from the quick
+    chart of the rotations themselves by a few ulp, far inside its margin of 1e-9: where it is
+    certain, its answer is the kernel's (``JointLimit._allows``) on the rotations themselves.
+
+    Returns ``chart(c, s, rows) -> (ok, certain)`` for the half-angle cosines and sines ``c``, ``s``
+    of the rows ``rows`` (k indices, or a slice): (k,) each, or (a, 1) for a grid of ``a`` swivels
+    on every row, answered (a, k).
+    """
+    if lim.kind != "cone" or _VIOLATION_TOL > ALLOWS_TOL_MAX:
+        return None
+    P = lim._params
+    K = _quick_constants(P)
+    if K is None:
+        return None
+    spin_axis = (0.0, *(c / u_len for c in axis))
+    a = _on_cone_axes(_qmul(p_inv, g), P)
+    b = _on_cone_axes(_qmul(p_inv, _qmul(spin_axis, g)), P)
+
+    def chart(c: Array, s: Array, rows: NDArray[np.int64] | slice) -> tuple[NDArray[np.bool_], ...]:
+        w, v1, v2, p = (c * ca[rows] + s * cb[rows] for ca, cb in zip(a, b, strict=True))
+        sign = np.where(w < 0.0, -1.0, 1.0)
+        return _cone_quick_axes(w * sign, v1 * sign, v2 * sign, p * sign, P, K)
+
+    return chart
+
+
+def _on_cone_axes(q: Quat, P: Any) -> Quat:
+    """Quaternions (w, x, y, z) as (w, v·a1, v·a2, v·b) on a cone's swing axes and bone, any sign."""
+    (a1x, a1y, a1z), (a2x, a2y, a2z), (bx, by, bz) = P.a1, P.a2, P.b
+    w, x, y, z = q
+    return (w, x * a1x + y * a1y + z * a1z, x * a2x + y * a2y + z * a2z, x * bx + y * by + z * bz)
+
+
+class _SwivelCircle:
+    """The upper joint's local rotations as each row (m,) swivels about its reach axis, and whether
+    they are valid: what :func:`_swivel` asks of a swivel."""
+
+    def __init__(self, p_rot: Array, g_a: Array, u: Array, lim: Any) -> None:
+        self.lim = lim
+        self.p_inv = _cols(quat_conjugate(p_rot))
+        self.g = _cols(g_a)
+        self.axis = _cols(u)
+        self.u_len = np.linalg.norm(u, axis=-1)  # as quat_from_axis_angle normalises the axes
+        self.pencil = _quick_pencil(lim, self.p_inv, self.g, self.axis, self.u_len)
+
+    def rotations(self, angles: Array, rows: NDArray[np.int64] | slice) -> Quat:
+        """The rotations after swivels ``angles`` (k,) of ``rows`` (k,), as
+        :func:`~motionsphere.rotations.quat_from_axis_angle` and two products give them."""
+        half = 0.5 * angles
+        sh, ul = np.sin(half), self.u_len[rows]
+        spin = (np.cos(half), *(sh * c[rows] / ul for c in self.axis))
+        return _qmul(tuple(c[rows] for c in self.p_inv), _qmul(spin, tuple(c[rows] for c in self.g)))
+
+    def violation(self, angles: Array, rows: NDArray[np.int64]) -> Array:
+        """The limit's violation angles [rad] (k,) of those rotations."""
+        q = _stacked(self.rotations(angles, rows), len(rows))
+        return np.asarray(self.lim.violation(q), dtype=np.float64)
+
+    def valid(self, angles: Array, rows: NDArray[np.int64] | slice) -> NDArray[np.bool_]:
+        """Whether the swivels ``angles`` (k,) of ``rows`` are valid (violation <= _VIOLATION_TOL)."""
+        if self.pencil is None:
+            return self.lim._allows(self.rotations(angles, rows), _VIOLATION_TOL)
+        half = 0.5 * angles
+        ok, certain = self.pencil(np.cos(half), np.sin(half), rows)
+        if not certain.all():  # the rotations themselves, as JointLimit._allows takes them
+            open_ = np.flatnonzero(~certain)
+            at = open_ if isinstance(rows, slice) else rows[open_]
+            ok[open_] = self.lim._allows(self.rotations(angles[open_], at), _VIOLATION_TOL)
+        return ok
+
+    def valid_grid(self, angles: Array, rows: NDArray[np.int64]) -> NDArray[np.bool_]:
+        """:meth:`valid` of every swivel of ``angles`` (a,) on every row of ``rows`` (k,): (a, k)."""
+        if self.pencil is None:
+            ok = self.valid(np.repeat(angles, rows.size), np.tile(rows, angles.size))
+            return ok.reshape(angles.size, rows.size)
+        half = 0.5 * angles
+        ok, certain = self.pencil(np.cos(half)[:, None], np.sin(half)[:, None], rows)
+        if not certain.all():
+            ia, ik = np.nonzero(~certain)
+            ok[ia, ik] = self.lim._allows(self.rotations(angles[ia], rows[ik]), _VIOLATION_TOL)
+        return ok
+
+
 def _swivel(p_rot: Array, g_a: Array, u: Array, lim: Any) -> tuple[Array, NDArray[np.bool_]]:
     """Swivel angles (m,) [rad] about the reach axes ``u`` putting the upper joint inside its limits.
 
@@ -557,24 +665,8 @@ def _swivel(p_rot: Array, g_a: Array, u: Array, lim: Any) -> tuple[Array, NDArra
     """
     m = len(u)
     step = 2.0 * np.pi / _SWIVEL_SAMPLES
-    p_inv = _cols(quat_conjugate(p_rot))
-    g = _cols(g_a)
-    axis = _cols(u)
-    u_len = np.linalg.norm(u, axis=-1)  # as quat_from_axis_angle normalises the axes
-
-    def rotations(angles: Array, rows: NDArray[np.int64] | slice) -> Quat:
-        """The upper joint's local rotations after swivels ``angles`` (k,) of ``rows`` (k,), as
-        :func:`~motionsphere.rotations.quat_from_axis_angle` and two products give them."""
-        half = 0.5 * angles
-        sh, ul = np.sin(half), u_len[rows]
-        spin = (np.cos(half), *(sh * c[rows] / ul for c in axis))
-        return _qmul(tuple(c[rows] for c in p_inv), _qmul(spin, tuple(c[rows] for c in g)))
-
-    def violation(angles: Array, rows: NDArray[np.int64]) -> Array:
-        return np.asarray(lim.violation(_stacked(rotations(angles, rows), len(rows))), dtype=np.float64)
-
-    def valid(angles: Array, rows: NDArray[np.int64] | slice) -> NDArray[np.bool_]:
-        return lim._allows(rotations(angles, rows), _VIOLATION_TOL)
+    circle = _SwivelCircle(p_rot, g_a, u, lim)
+    valid, valid_grid, violation = circle.valid, circle.valid_grid, circle.violation
 
     inside = np.zeros(m)
     outside = np.zeros(m)
@@ -588,8 +680,7 @@ def _swivel(p_rot: Array, g_a: Array, u: Array, lim: Any) -> tuple[Array, NDArra
             break
         # candidates ordered by distance from the hint: +k1, -k1, +k2, -k2, ...
         angles = np.stack((ks, -ks), axis=1).reshape(-1) * step
-        ok = valid(np.repeat(angles, pending.size), np.tile(pending, len(angles)))
-        ok = ok.reshape(len(angles), pending.size)
+        ok = valid_grid(angles, pending)
         hit = ok.any(axis=0)
         psi_in = angles[np.argmax(ok, axis=0)[hit]]  # the valid candidate closest to the hint
         inside[pending[hit]] = psi_in
