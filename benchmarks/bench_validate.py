@@ -11,8 +11,12 @@ the ground, floating and skating checks are skipped, an IMU gives no root transl
 * ``validate(motion, checks=("sphere", "twist"))``: the Motion-Sphere proper (every bone's swing
   point against its anatomical KCA and its twist against its range, plus the motion outside the
   editing model's DoF, reported as unmodelled);
-* each position check alone (ground, floating, skating, self/props contacts, bone lengths, jerk);
-* ``validate(motion)``: everything, on a fresh Motion (so its FK is included).
+* each check alone, on a new Motion whose FK is computed before the timing (a Motion caches what its
+  checks derive, e.g. the contacts' capsules and gaps: timed on the same Motion, a second call would
+  read them back);
+* ``validate(motion)``: everything, on a new Motion with its FK computed before the timing, on a
+  fresh Motion (so its FK is included), and again on the same Motion (what a second validation of an
+  unchanged motion costs).
 
 Baselines: the motion's forward kinematics alone (a fresh Motion's ``global_positions``), and
 scipy's ``Rotation.from_quat(...).apply`` of the F × J rest axes (the swing points by scipy).
@@ -59,8 +63,21 @@ def tiled(path: Path, frames: int) -> ms.Motion:
 FIRST_CASES = {
     "sphere + twist": ("sphere", "twist"),
     "sphere + twist + jumps": ("sphere", "twist", "jumps"),
-    "all checks (FK cached)": CHECKS,  # the first contacts check imports and builds the capsules
+    "all checks (FK computed)": CHECKS,  # the first contacts check imports and builds the capsules
 }
+
+
+def best_on_new(motion: ms.Motion, checks: tuple[str, ...] | None, repeat: int) -> float:
+    """Best time [s] of ``validate(·, checks=checks)`` over ``repeat`` calls, each on a new Motion equal
+    to ``motion`` whose FK is computed before the timing (nothing a previous call cached is reused)."""
+    best = float("inf")
+    for _ in range(repeat + 1):  # the first call warms the process (imports, rig constants)
+        new = motion.replace()
+        _ = new.global_positions, new.global_rotations
+        t0 = time.perf_counter()
+        validate(new) if checks is None else validate(new, checks=checks)
+        best = min(best, time.perf_counter() - t0)
+    return best
 
 
 def first_call(args: argparse.Namespace) -> int:
@@ -126,7 +143,7 @@ def main(argv: list[str] | None = None) -> int:
     motion = tiled(args.file, args.frames)
     h = motion.metadata["humanoid"]
     model = ms.humanoid(h["variant"], h["height"], head="head" in motion.skeleton.names)
-    _ = motion.global_positions  # FK cached on this instance for the per-check cases
+    _ = motion.global_positions  # computed once: the baselines and best_on_new start from it
     n, j = motion.num_frames, motion.num_joints
     rest, _ = bone_axes(model, model.anatomy)
     rest_all = np.broadcast_to(rest, (n, j, 3)).reshape(-1, 3)
@@ -134,15 +151,13 @@ def main(argv: list[str] | None = None) -> int:
 
     t_fk = best_of(lambda: motion.replace().global_positions, args.repeat)
     t_scipy = best_of(lambda: Rotation.from_quat(quats, scalar_first=True).apply(rest_all), args.repeat)
-    t_sphere = best_of(lambda: validate(motion, checks=("sphere", "twist")), args.repeat)
-    t_jumps = best_of(lambda: validate(motion, checks=("sphere", "twist", "jumps")), args.repeat)
-    per_check = {c: best_of(lambda c=c: validate(motion, checks=(c,)), args.repeat) for c in CHECKS}
+    t_sphere = best_on_new(motion, ("sphere", "twist"), args.repeat)
+    t_jumps = best_on_new(motion, ("sphere", "twist", "jumps"), args.repeat)
+    per_check = {c: best_on_new(motion, (c,), args.repeat) for c in CHECKS}
+    t_full_fk = best_on_new(motion, None, args.repeat)
+    t_no_contacts = best_on_new(motion, tuple(c for c in CHECKS if c not in ("self", "props")), args.repeat)
     t_full = best_of(lambda: validate(motion.replace()), args.repeat)
-    t_full_cached = best_of(lambda: validate(motion), args.repeat)
-    t_no_contacts = best_of(
-        lambda: validate(motion.replace(), checks=tuple(c for c in CHECKS if c not in ("self", "props"))),
-        args.repeat,
-    )
+    t_again = best_of(lambda: validate(motion), args.repeat)
 
     print(f"motion: {args.file.name} tiled to {n} frames × {j} segments ({n * j:,} bone samples)")
     print(f"{'case':<44} {'ms':>9} {'× FK':>7} {'× scipy':>8}")
@@ -155,10 +170,11 @@ def main(argv: list[str] | None = None) -> int:
     row("validate sphere + twist", t_sphere)
     row("validate sphere + twist + jumps", t_jumps)
     for c, t in per_check.items():
-        row(f"  check {c!r} alone (FK cached)", t)
-    row("validate all checks, FK cached", t_full_cached)
-    row("validate all checks but self/props (with FK)", t_no_contacts)
+        row(f"  check {c!r} alone (FK computed)", t)
+    row("validate all checks but self/props (FK computed)", t_no_contacts)
+    row("validate all checks (FK computed)", t_full_fk)
     row("validate all checks (fresh Motion, with FK)", t_full)
+    row("validate all checks again (same Motion)", t_again)
     if args.first:
         print(f"\nfirst call in a fresh process (best of {args.repeat}), ms:")
         print(f"{'case':<44} {'first':>9} {'second':>9}")
