@@ -287,6 +287,17 @@ def test_autosave_recovers_motion_history_and_settings(state, tmp_path, hook):
     assert EditorState.recover(tmp_path, "nosuchtab") is None
 
 
+def test_a_recovered_tab_after_a_load_has_the_new_motion_and_none_of_the_old_props(state, tmp_path, hook):
+    """Loading saves the tab's settings with the new session: a crash right after it recovers the new
+    motion at frame 0 without the props placed for the old one."""
+    state.add_prop("box")
+    state.save_settings()
+    state.load_motion(hook[:30], "short.bvh")
+    back = EditorState.recover(tmp_path, "tab0001")
+    assert back is not None and back.motion.num_frames == 30
+    assert back.props == [] and back.frame == 0
+
+
 def test_tab_store_keeps_tabs_apart_and_reloads_restore(tmp_path, hook):
     store = TabStore(lambda: (hook, None), tmp_path)
     a_id, a, restored = store.attach(None, client_id=1)

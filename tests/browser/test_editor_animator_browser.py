@@ -362,6 +362,8 @@ def test_loading_asks_before_replacing_unsaved_work(tab, tmp_path):
     tab.page.locator("input[type=file]").set_input_files(str(short))
     dialog.wait_for()
     tab.page.get_by_role("button", name="Replace the motion", exact=True).click()
-    tab.wait_until(lambda: s.motion.num_frames == 30, what="the file loaded")
-    assert not s.props and not s.unsaved  # the old motion's props went with it
+    # the new motion, with the old one's props and unsaved work gone (a state, not a moment)
+    tab.wait_until(
+        lambda: s.motion.num_frames == 30 and not s.props and not s.unsaved, what="the file loaded"
+    )
     tab.wait_until(lambda: _framed(tab), what="the new motion framed")

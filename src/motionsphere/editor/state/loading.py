@@ -50,8 +50,7 @@ class LoadingPart:
             side.parent.mkdir(parents=True, exist_ok=True)
             for p in (side, side.with_suffix(".npz")):
                 p.unlink(missing_ok=True)
-        self.session = EditSession(motion, source=source, autosave=side, sources=self._sources())
-        self.model = humanoid_of(motion)
+        session = EditSession(motion, source=source, autosave=side, sources=self._sources())
         self._pending = None
         self.history = EditorHistory()
         self.keys = []
@@ -59,16 +58,19 @@ class LoadingPart:
         self.frame = min(self.frame, motion.num_frames - 1)
         self.play_range = None
         self.last_reach = None
+        # the new motion last, once what belonged to the old one is gone
+        self.model = humanoid_of(motion)
+        self.session = session
         self.save_settings()
 
     def load_motion(self, motion: Motion, source: str | Path | None = None) -> None:
         """Edit another motion (mapped onto the humanoid); a new session, new undo history, no
         props (they were placed for the previous motion), nothing said about the previous one."""
         with self.lock:
-            self._start(on_humanoid(motion), source)
-            self.props = []
+            self.props = []  # before the new session, whose settings file then holds none
             self.last_info = None
             self.frame = 0
+            self._start(on_humanoid(motion), source)
             self.message = f"loaded {Path(source).name if source else 'motion'} ({motion.num_frames} frames)"
 
     def load_library(self, id: str) -> None:
