@@ -61,6 +61,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import MotionValueError
+from ..kinematics.surface import runs_of
 from ..rotations import quat_conjugate, quat_multiply
 
 __all__ = ["JOINT_SPEEDS", "MAX_WINDOW_S", "SENSOR_SPEED_DPS", "BoneJumps", "find_jumps", "jump_limits"]
@@ -207,10 +208,8 @@ def find_jumps(
         t = np.concatenate([t for _, t, _ in parts])
         angles = np.concatenate([a for _, _, a in parts])
         t, first = np.unique(t, return_index=True)  # a frame both checks found: its first angle
-        frames = np.flatnonzero(mask)
-        edges = np.flatnonzero(np.diff(np.concatenate(([0], mask.view(np.int8), [0]))))
-        runs = [(int(s), int(e)) for s, e in zip(edges[::2], edges[1::2], strict=True)]
-        out[names[j]] = BoneJumps(frames.astype(np.int64), runs, t.astype(np.int64), angles[first])
+        runs = runs_of(mask)[1]
+        out[names[j]] = BoneJumps(np.flatnonzero(mask), runs, t.astype(np.int64), angles[first])
     return out
 
 

@@ -6,7 +6,7 @@ undoable step of the editor's history.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -84,39 +84,36 @@ class PropsPart:
 
     def move_prop(self, prop_id: str, position: ArrayLike) -> Prop:
         """Move a prop's centre to ``position`` [m] (one undoable step)."""
-        with self.lock:
-            self.commit()
-            i, p = self._prop(prop_id)
-            moved = moved_prop(p, position)
-            with self._editor_step(f"moved {prop_id}"):
-                self.props = [*self.props[:i], moved, *self.props[i + 1 :]]
-            self.save_settings()
-            return moved
+        return self._change_prop(prop_id, "moved", lambda p: moved_prop(p, position))
 
     def resize_prop(self, prop_id: str, size: float) -> Prop:
         """Set a prop's radius (sphere, bar) or half-size (box) [m] (one undoable step)."""
-        with self.lock:
-            self.commit()
-            i, p = self._prop(prop_id)
+
+        def resized(p: Prop) -> Prop:
             d = p.to_dict()
             if isinstance(p, Box):
                 d["half_extents"] = [float(size)] * 3
             else:
                 d["radius"] = float(size)
-            resized = prop_from_dict(d)
-            with self._editor_step(f"resized {prop_id}"):
-                self.props = [*self.props[:i], resized, *self.props[i + 1 :]]
-            self.save_settings()
-            return resized
+            return prop_from_dict(d)
+
+        return self._change_prop(prop_id, "resized", resized)
 
     def remove_prop(self, prop_id: str) -> None:
         """Remove a prop (one undoable step)."""
+        self._change_prop(prop_id, "removed", lambda p: None)
+
+    def _change_prop(self, prop_id: str, verb: str, change: Callable[[Prop], Prop | None]) -> Prop | None:
+        """The prop ``prop_id`` replaced by ``change(prop)`` (``None`` removes it), as one undoable
+        step named ``"<verb> <prop_id>"``; the settings saved. Returns the new prop."""
         with self.lock:
             self.commit()
-            i, _ = self._prop(prop_id)
-            with self._editor_step(f"removed {prop_id}"):
-                self.props = [*self.props[:i], *self.props[i + 1 :]]
+            i, p = self._prop(prop_id)
+            new = change(p)
+            with self._editor_step(f"{verb} {prop_id}"):
+                self.props = [*self.props[:i], *([] if new is None else [new]), *self.props[i + 1 :]]
             self.save_settings()
+            return new
 
     def prop_center(self, prop: Prop) -> NDArray[np.float64]:
         if isinstance(prop, Bar):
