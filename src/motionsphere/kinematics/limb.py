@@ -18,7 +18,7 @@ from .._cache import Memo
 from ..errors import MotionValueError
 from ..motion import Motion
 from ..rotations import cross, quat_apply, quat_conjugate, quat_from_axis_angle, quat_multiply
-from .limit_kernels import ALLOWS_TOL_MAX, _cone_quick_axes, _quick_constants
+from .limit_kernels import ALLOWS_TOL_MAX, _cone_quick_axes, _on_cone_axes, _quick_constants
 from .two_bone import (
     _ABS_EPS,
     _REL_EPS,
@@ -576,8 +576,8 @@ def _quick_pencil(lim: Any, p_inv: Quat, g: Quat, axis: Vec, u_len: Array) -> An
     if K is None:
         return None
     spin_axis = (0.0, *(c / u_len for c in axis))
-    a = _on_cone_axes(_qmul(p_inv, g), P)
-    b = _on_cone_axes(_qmul(p_inv, _qmul(spin_axis, g)), P)
+    a = _on_cone_axes(*_qmul(p_inv, g), P)
+    b = _on_cone_axes(*_qmul(p_inv, _qmul(spin_axis, g)), P)
 
     def chart(c: Array, s: Array, rows: NDArray[np.int64] | slice) -> tuple[NDArray[np.bool_], ...]:
         w, v1, v2, p = (c * ca[rows] + s * cb[rows] for ca, cb in zip(a, b, strict=True))
@@ -585,13 +585,6 @@ def _quick_pencil(lim: Any, p_inv: Quat, g: Quat, axis: Vec, u_len: Array) -> An
         return _cone_quick_axes(w * sign, v1 * sign, v2 * sign, p * sign, P, K)
 
     return chart
-
-
-def _on_cone_axes(q: Quat, P: Any) -> Quat:
-    """Quaternions (w, x, y, z) as (w, v·a1, v·a2, v·b) on a cone's swing axes and bone, any sign."""
-    (a1x, a1y, a1z), (a2x, a2y, a2z), (bx, by, bz) = P.a1, P.a2, P.b
-    w, x, y, z = q
-    return (w, x * a1x + y * a1y + z * a1z, x * a2x + y * a2y + z * a2z, x * bx + y * by + z * bz)
 
 
 class _SwivelCircle:

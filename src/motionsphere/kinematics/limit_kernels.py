@@ -318,15 +318,17 @@ def _kernel_hinge(w, x, y, z, P: _HingeParams, want_violation):
     return out, (np.where(inside, 0.0, angle) if want_violation else None)
 
 
-def _cone_axes(w, x, y, z, P: _ConeParams):
-    """Rotations (any sign) on the cone's axes, the sign taken so that w >= 0: ``(w, v1, v2, p)``,
-    ``v1``, ``v2`` the vector part along the swing axes ``a1``, ``a2`` and ``p`` along the bone ``b``."""
+def _on_cone_axes(w, x, y, z, P: _ConeParams):
+    """Rotations on the cone's axes, their sign kept: ``(w, v1, v2, p)``, ``v1``, ``v2`` the vector
+    part along the swing axes ``a1``, ``a2`` and ``p`` along the bone ``b``."""
     (a1x, a1y, a1z), (a2x, a2y, a2z), (bx, by, bz) = P.a1, P.a2, P.b
+    return w, x * a1x + y * a1y + z * a1z, x * a2x + y * a2y + z * a2z, x * bx + y * by + z * bz
+
+
+def _cone_axes(w, x, y, z, P: _ConeParams):
+    """Rotations (any sign) on the cone's axes (:func:`_on_cone_axes`), the sign taken so that w >= 0."""
     s = np.where(w < 0.0, -1.0, 1.0)
-    v1 = (x * a1x + y * a1y + z * a1z) * s
-    v2 = (x * a2x + y * a2y + z * a2z) * s
-    p = (x * bx + y * by + z * bz) * s
-    return w * s, v1, v2, p
+    return tuple(c * s for c in _on_cone_axes(w, x, y, z, P))
 
 
 def _cone_chart(w, x, y, z, P: _ConeParams):
