@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
+from functools import cached_property
 from types import MappingProxyType
 from typing import Any
 
@@ -49,29 +50,44 @@ def frame_runs(mask: NDArray[np.bool_]) -> list[list[int]]:
 
 #: Frames per block of the self-collision kernel: its temporaries stay in the CPU cache.
 _BLOCK = 128
+#: Frames per box of the broad phase (:func:`self_depths`): each segment's axis is bounded by one
+#: box over this many frames (8 frames at 120 Hz: 1/15 s of the motion).
+_SWEEP = 8
+
+
+def _dot3(u: Array, v: Array) -> Array:
+    """``u·v`` of component-major arrays (3, ...), summed in the order x, y, z."""
+    out = u[0] * v[0]
+    out += u[1] * v[1]
+    out += u[2] * v[2]
+    return out
+
+
+def _pair_gaps(
+    da: Array, db: Array, r: Array, len2a: Array, len2b: Array, radii: Array
+) -> tuple[Array, Array, Array]:
+    """Ericson's closest points of segment pairs, component-major: axes ``da, db`` (3, ...),
+    ``r = x0a − x0b`` (3, ...; overwritten), squared lengths ``len2a, len2b`` (...) and radius sums
+    ``radii`` (broadcast to ...) [m] → signed gaps [m] and parameters ``s, t`` (...).
+
+    Every operation is elementwise, so a pair-frame gets the same bits whatever else is computed
+    with it: the full kernel (:func:`self_gaps`) and the broad phase's exact pass
+    (:func:`self_depths`) agree bit for bit.
+    """
+    s, t = closest_parameters(len2a, _dot3(da, db), _dot3(da, r), len2b, _dot3(db, r))
+    r += s * da
+    r -= t * db
+    gap = np.sqrt(_dot3(r, r))
+    gap -= radii
+    return gap, s, t
 
 
 def _self_block(x0: Array, d: Array, radius: Array, ia: NDArray[np.int64], ib: NDArray[np.int64]):
     """The kernel on one block, component- and segment-major: ``x0, d`` (3, S, n) → (P, n) arrays."""
-    len2 = d[0] * d[0]
-    len2 += d[1] * d[1]
-    len2 += d[2] * d[2]
-    da, db = d[:, ia], d[:, ib]
+    len2 = _dot3(d, d)
     r = x0[:, ia]
     r -= x0[:, ib]
-
-    def dot(u: Array, v: Array) -> Array:
-        out = u[0] * v[0]
-        out += u[1] * v[1]
-        out += u[2] * v[2]
-        return out
-
-    s, t = closest_parameters(len2[ia], dot(da, db), dot(da, r), len2[ib], dot(db, r))
-    r += s * da
-    r -= t * db
-    gap = np.sqrt(dot(r, r))
-    gap -= (radius[ia] + radius[ib])[:, None]
-    return gap, s, t
+    return _pair_gaps(d[:, ia], d[:, ib], r, len2[ia], len2[ib], (radius[ia] + radius[ib])[:, None])
 
 
 def self_gaps(
@@ -92,19 +108,98 @@ def self_gaps(
     Ericson's closest points (:func:`.geometry.closest_parameters`) on all pairs × frames at once,
     in blocks of :data:`_BLOCK` frames, with component- and segment-major arrays (gathering the
     pairs copies contiguous rows) and per-segment dot products computed once: a few dozen array
-    operations per block whose temporaries fit in the cache.
+    operations per block whose temporaries fit in the cache. The results are written pair-major
+    and returned as (F, P) views of them (transposed, not C-contiguous).
     """
     n = p0.shape[0]
-    gap, s, t = (np.empty((n, ia.size)) for _ in range(3))
+    gap, s, t = (np.empty((ia.size, n)) for _ in range(3))
     x0_all = np.ascontiguousarray(np.moveaxis(p0, 0, -1).transpose(1, 0, 2))  # (3, S, F)
     d_all = np.ascontiguousarray(np.moveaxis(p1, 0, -1).transpose(1, 0, 2))
     d_all -= x0_all
     for i in range(0, n, _BLOCK):
-        g, sb, tb = _self_block(x0_all[:, :, i : i + _BLOCK], d_all[:, :, i : i + _BLOCK], radius, ia, ib)
-        gap[i : i + _BLOCK] = g.T
-        s[i : i + _BLOCK] = sb.T
-        t[i : i + _BLOCK] = tb.T
-    return gap, s, t
+        blk = slice(i, i + _BLOCK)
+        gap[:, blk], s[:, blk], t[:, blk] = _self_block(x0_all[:, :, blk], d_all[:, :, blk], radius, ia, ib)
+    return gap.T, s.T, t.T
+
+
+def self_depths(
+    p0: Array, p1: Array, radius: Array, ia: NDArray[np.int64], ib: NDArray[np.int64], allowance: Array
+) -> Array:
+    """Penetration depths beyond the allowances (F, P) [m]: ``max(−gap − allowance, 0)`` of
+    :func:`self_gaps`' gaps, bit for bit, with the exact kernel run only where a pair may be that deep.
+
+    Parameters
+    ----------
+    p0, p1 : ndarray, shape (F, S, 3)
+        Capsule axis ends [m].
+    radius : ndarray, shape (S,) [m]
+    ia, ib : ndarray of int, shape (P,)
+    allowance : ndarray, shape (P,)
+        The overlap [m] each pair may have (finite, >= 0).
+
+    Notes
+    -----
+    Broad phase: per run of :data:`_SWEEP` frames, each segment's axis lies in the axis-aligned box
+    of its ends over those frames (taken relative to the first segment's start each frame: distances
+    do not depend on where the body is). Two axes are at least as far apart as their boxes, so a pair
+    whose box distance minus its radii is at least ``margin − allowance`` has depth exactly 0 on
+    those frames: computing its gap could not give more than −allowance. ``margin`` (1e-9 of the
+    largest coordinate, at least 1 nm) is a million times the rounding of either computation.
+    The other pair-frames (about 6 % on a walk) get :func:`_pair_gaps`, the full kernel's own
+    elementwise arithmetic, so their depths are its bits; a NaN or infinite coordinate clears
+    nothing, and the depths there are the kernel's too.
+    """
+    n, nseg, p = p0.shape[0], p0.shape[1], ia.size
+    depth = np.zeros((n, p))
+    if n == 0 or p == 0:
+        return depth
+    x0 = np.ascontiguousarray(p0.transpose(2, 0, 1))  # (3, F, S), component-major
+    x1 = np.ascontiguousarray(p1.transpose(2, 0, 1))
+    bound = _box_bounds(x0, x1, ia, ib) - (radius[ia] + radius[ib])[:, None]  # (P, runs) [m]
+    scale = max(float(np.max(np.abs(x0))), float(np.max(np.abs(x1))))
+    if not np.isfinite(scale):  # an infinite coordinate: its box bounds nothing, measure everything
+        bound[:] = -np.inf
+    margin = 1e-9 * max(1.0, scale)
+    k, run = np.nonzero(~(bound >= (margin - allowance)[:, None]))  # NaN bounds clear nothing
+    if k.size == 0:
+        return depth
+    f = (run[:, None] * _SWEEP + np.arange(_SWEEP)).ravel()
+    k = np.repeat(k, _SWEEP)
+    keep = f < n
+    f, k = f[keep], k[keep]
+    x0, x1 = x0.reshape(3, -1), x1.reshape(3, -1)
+    at_a, at_b = f * nseg + ia[k], f * nseg + ib[k]  # (m,) into the flattened (F, S)
+    x0a, x0b = np.take(x0, at_a, axis=1), np.take(x0, at_b, axis=1)  # (3, m)
+    da, db = np.take(x1, at_a, axis=1), np.take(x1, at_b, axis=1)
+    da -= x0a
+    db -= x0b
+    x0a -= x0b  # r = x0a − x0b
+    gap, _, _ = _pair_gaps(da, db, x0a, _dot3(da, da), _dot3(db, db), radius[ia[k]] + radius[ib[k]])
+    depth[f, k] = np.maximum(-gap - allowance[k], 0.0)
+    return depth
+
+
+def _box_bounds(x0: Array, x1: Array, ia: NDArray[np.int64], ib: NDArray[np.int64]) -> Array:
+    """Distance (P, runs) [m] between the boxes of two segments' axes over each run of
+    :data:`_SWEEP` frames (the last run may be shorter), from component-major ends (3, F, S): a lower
+    bound of the distance between the axes on each of those frames."""
+    n = x0.shape[1]
+    origin = x0[:, :, :1]
+    lo, hi = np.minimum(x0, x1), np.maximum(x0, x1)
+    lo -= origin
+    hi -= origin
+    full = n - n % _SWEEP
+    lo_r, hi_r = lo[:, 0:full:_SWEEP].copy(), hi[:, 0:full:_SWEEP].copy()  # (3, runs, S)
+    for j in range(1, _SWEEP):  # strided passes: faster than a reduction over a middle axis
+        np.minimum(lo_r, lo[:, j:full:_SWEEP], out=lo_r)
+        np.maximum(hi_r, hi[:, j:full:_SWEEP], out=hi_r)
+    if full < n:
+        lo_r = np.concatenate((lo_r, lo[:, full:].min(axis=1, keepdims=True)), axis=1)
+        hi_r = np.concatenate((hi_r, hi[:, full:].max(axis=1, keepdims=True)), axis=1)
+    lo, hi = (np.ascontiguousarray(x.transpose(0, 2, 1)) for x in (lo_r, hi_r))  # (3, S, runs)
+    sep = np.maximum(lo[:, ia] - hi[:, ib], lo[:, ib] - hi[:, ia])  # (3, P, runs)
+    np.maximum(sep, 0.0, out=sep)
+    return np.sqrt(_dot3(sep, sep))
 
 
 def prop_gaps(prop: Prop, p0: Array, p1: Array, radius: Array) -> Array:
@@ -187,6 +282,12 @@ class CollisionScene:
         ia, ib = self.allowance.checked
         return np.maximum(-gap - self.allowance.matrix[ia, ib], 0.0)
 
+    def self_depths(self, p0: Array, p1: Array) -> Array:
+        """Penetration depth beyond the allowance (F, P) [m] of capsule ends ``p0, p1`` (F, S, 3):
+        ``self_depth`` of their gaps, measured where they can be deep only (:func:`self_depths`)."""
+        ia, ib = self.allowance.checked
+        return self_depths(p0, p1, self.body.radius, ia, ib, self.allowance.matrix[ia, ib])
+
 
 @dataclass(frozen=True, eq=False)
 class ContactReport:
@@ -198,7 +299,8 @@ class ContactReport:
     pairs : tuple of (str, str), length P
         The checked segment pairs (parent–child pairs and other excluded pairs are not in it).
     self_gap : ndarray, shape (F, P)
-        Signed gap between the two capsules [m] (negative = overlap).
+        Signed gap between the two capsules [m] (negative = overlap); measured on first access
+        (:attr:`self_depth` needs it only where a pair is close).
     self_depth : ndarray, shape (F, P)
         Penetration depth beyond the allowance [m].
     allowance : ndarray, shape (P,)
@@ -218,7 +320,6 @@ class ContactReport:
 
     segments: tuple[str, ...]
     pairs: tuple[tuple[str, str], ...]
-    self_gap: Array
     self_depth: Array
     allowance: Array
     prop_gap: Mapping[str, Array]
@@ -230,10 +331,30 @@ class ContactReport:
     ground: Ground
     contact_tol: float
     fps: float
-    _s: Array
-    _t: Array
     _p0: Array
     _p1: Array
+    _radius: Array
+    _checked: tuple[NDArray[np.int64], NDArray[np.int64]]
+
+    @cached_property
+    def _closest(self) -> tuple[Array, Array, Array]:
+        """Gaps and closest-point parameters ``s, t`` (F, P) of the checked pairs (:func:`self_gaps`),
+        read-only, computed on first access."""
+        ia, ib = self._checked
+        if ia.size:
+            out = self_gaps(self._p0, self._p1, self._radius, ia, ib)
+        else:
+            shape = (self.num_frames, 0)
+            out = np.full(shape, np.inf), np.zeros(shape), np.zeros(shape)
+        for a in out:
+            if a.base is not None:
+                a.base.setflags(write=False)
+            a.setflags(write=False)  # the report is a value
+        return out
+
+    @property
+    def self_gap(self) -> Array:
+        return self._closest[0]
 
     @property
     def num_frames(self) -> int:
@@ -293,8 +414,9 @@ class ContactReport:
             raise InvalidJointName(f"{a}|{b}", names, "checked segment pair")
         k = self.pairs.index(key)
         i, j = self.segments.index(key[0]), self.segments.index(key[1])
-        pa = self._p0[:, i] + self._s[:, k, None] * (self._p1[:, i] - self._p0[:, i])
-        pb = self._p0[:, j] + self._t[:, k, None] * (self._p1[:, j] - self._p0[:, j])
+        _, s, t = self._closest
+        pa = self._p0[:, i] + s[:, k, None] * (self._p1[:, i] - self._p0[:, i])
+        pb = self._p0[:, j] + t[:, k, None] * (self._p1[:, j] - self._p0[:, j])
         return (pa, pb) if key == (a, b) else (pb, pa)
 
     @property
@@ -432,33 +554,33 @@ def check_contacts(
 
 
 def _check_contacts(motion: Motion, scene: CollisionScene, tol: float) -> ContactReport:
-    m = scene.measure(motion)
+    p0, p1 = scene.body.capsules(motion)
+    r = scene.body.radius
     ia, ib = scene.allowance.checked
-    prop_gap = m["props"]
+    prop_gap = {p.id: prop_gaps(p, p0, p1, r) for p in scene.props}
     depth = {k: np.maximum(-g, 0.0) for k, g in prop_gap.items()}
     touching = {k: (g <= tol).any(axis=1) for k, g in prop_gap.items()}
-    self_depth, ground_depth = scene.self_depth(m["self"]), np.maximum(-m["ground"], 0.0)
-    arrays = (m["self"], m["s"], m["t"], m["p0"], m["p1"], m["ground"], self_depth, ground_depth)
-    arrays += (*prop_gap.values(), *depth.values())
+    ground = prop_gaps(scene.ground, p0, p1, r)
+    self_depth, ground_depth = scene.self_depths(p0, p1), np.maximum(-ground, 0.0)
+    arrays = (p0, p1, ground, self_depth, ground_depth, *prop_gap.values(), *depth.values())
     for a in (*arrays, *touching.values()):
         a.setflags(write=False)  # the report is a value
     return ContactReport(
         segments=scene.body.segments,
         pairs=scene.pair_names,
-        self_gap=m["self"],
         self_depth=self_depth,
         allowance=scene.allowance.matrix[ia, ib],
         prop_gap=MappingProxyType(prop_gap),
         prop_depth=MappingProxyType(depth),
-        ground_gap=m["ground"],
+        ground_gap=ground,
         ground_depth=ground_depth,
         touching=MappingProxyType(touching),
         props=scene.props,
         ground=scene.ground,
         contact_tol=tol,
         fps=motion.fps,
-        _s=m["s"],
-        _t=m["t"],
-        _p0=m["p0"],
-        _p1=m["p1"],
+        _p0=p0,
+        _p1=p1,
+        _radius=r,
+        _checked=(ia, ib),
     )
