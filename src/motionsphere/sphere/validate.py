@@ -172,7 +172,7 @@ def rotation_reports(
     specs = mode_specs(model, mode)
     rest, taxis = bone_axes(model, specs)
     names = model.skeleton.names
-    p = quat_apply(r, rest[None]) if "sphere" in checks else None
+    p = _swing_points(r, rest) if "sphere" in checks else None
     twist_of = {}
     for j, name in enumerate(names):
         reg = regions[name]
@@ -239,14 +239,32 @@ def _twist_excess_all(regions: list[Region], tw: NDArray[np.float64]) -> NDArray
     return np.where(e <= _ROUND_OFF, 0.0, e)
 
 
+#: Frames per block of the swing points and the cone screen: their temporaries stay in the CPU cache
+#: (elementwise passes over a whole long motion's arrays are several times slower).
+_ROWS = 1024
+
+
+def _swing_points(r: NDArray[np.float64], rest: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``quat_apply(r, rest[None])``: swing points (F, J, 3) of rotations (F, J, 4) for rest axes
+    (J, 3), computed in blocks of :data:`_ROWS` frames (elementwise: the same bits)."""
+    p = np.empty(r.shape[:-1] + (3,))
+    for i in range(0, r.shape[0], _ROWS):
+        p[i : i + _ROWS] = quat_apply(r[i : i + _ROWS], rest[None])
+    return p
+
+
 def _outside_all(regions: Mapping[str, Region], names: tuple[str, ...], p: NDArray[np.float64]) -> NDArray:
     """Outside angles (F, J) [rad] of swing points (F, J, 3): cones are screened together (the
-    exp-map chart point against its quadrant's ellipse, for all cone bones at once), and only the
-    cells outside get :meth:`Region._outside`'s exact distance; other kinds bone by bone."""
+    exp-map chart point against its quadrant's ellipse, for all cone bones at once, in blocks of
+    :data:`_ROWS` frames), and only the cells outside get :meth:`Region._outside`'s exact distance
+    (bone by bone over all frames); other kinds bone by bone."""
     out = np.zeros(p.shape[:2])
     cones = [j for j, b in enumerate(names) if regions[b].kind == "cone"]
     if cones:
-        inside = cone_inside(p[:, cones], [regions[names[j]].limit for j in cones])
+        limits = [regions[names[j]].limit for j in cones]
+        inside = np.empty((p.shape[0], len(cones)), dtype=bool)
+        for i in range(0, p.shape[0], _ROWS):
+            inside[i : i + _ROWS] = cone_inside(p[i : i + _ROWS, cones], limits)
         for k, j in enumerate(cones):
             bad = np.flatnonzero(~inside[:, k])
             if bad.size:
