@@ -53,6 +53,8 @@ _BLOCK = 128
 #: Frames per box of the broad phase (:func:`self_depths`): each segment's axis is bounded by one
 #: box over this many frames (8 frames at 120 Hz: 1/15 s of the motion).
 _SWEEP = 8
+#: Frames per block of the broad phase's boxes (a multiple of :data:`_SWEEP`).
+_BOX_ROWS = 512
 
 
 def _dot3(u: Array, v: Array) -> Array:
@@ -140,8 +142,7 @@ def self_depths(
     Notes
     -----
     Broad phase: per run of :data:`_SWEEP` frames, each segment's axis lies in the axis-aligned box
-    of its ends over those frames (taken relative to the first segment's start each frame: distances
-    do not depend on where the body is). Two axes are at least as far apart as their boxes, so a pair
+    of its ends over those frames. Two axes are at least as far apart as their boxes, so a pair
     whose box distance minus its radii is at least ``margin − allowance`` has depth exactly 0 on
     those frames: computing its gap could not give more than −allowance. ``margin`` (1e-9 of the
     largest coordinate, at least 1 nm) is a million times the rounding of either computation.
@@ -153,24 +154,24 @@ def self_depths(
     depth = np.zeros((n, p))
     if n == 0 or p == 0:
         return depth
-    x0 = np.ascontiguousarray(p0.transpose(2, 0, 1))  # (3, F, S), component-major
-    x1 = np.ascontiguousarray(p1.transpose(2, 0, 1))
-    bound = _box_bounds(x0, x1, ia, ib) - (radius[ia] + radius[ib])[:, None]  # (P, runs) [m]
-    scale = max(float(np.max(np.abs(x0))), float(np.max(np.abs(x1))))
-    if not np.isfinite(scale):  # an infinite coordinate: its box bounds nothing, measure everything
+    bound = _box_bounds(p0, p1, ia, ib) - (radius[ia] + radius[ib])  # (runs, P) [m]
+    scale = max(np.max(p0), -np.min(p0), np.max(p1), -np.min(p1))
+    if not np.isfinite(scale):  # a NaN or infinite coordinate: measure everything
         bound[:] = -np.inf
-    margin = 1e-9 * max(1.0, scale)
-    k, run = np.nonzero(~(bound >= (margin - allowance)[:, None]))  # NaN bounds clear nothing
+    margin = 1e-9 * max(1.0, float(scale))
+    run, k = np.nonzero(~(bound >= margin - allowance))
     if k.size == 0:
         return depth
     f = (run[:, None] * _SWEEP + np.arange(_SWEEP)).ravel()
     k = np.repeat(k, _SWEEP)
     keep = f < n
     f, k = f[keep], k[keep]
-    x0, x1 = x0.reshape(3, -1), x1.reshape(3, -1)
-    at_a, at_b = f * nseg + ia[k], f * nseg + ib[k]  # (m,) into the flattened (F, S)
-    x0a, x0b = np.take(x0, at_a, axis=1), np.take(x0, at_b, axis=1)  # (3, m)
-    da, db = np.take(x1, at_a, axis=1), np.take(x1, at_b, axis=1)
+    ends0, ends1 = p0.reshape(-1, 3), p1.reshape(-1, 3)
+    at_a, at_b = f * nseg + ia[k], f * nseg + ib[k]  # (m,) rows of the flattened (F·S, 3)
+    x0a, x0b, da, db = (
+        np.ascontiguousarray(np.take(e, at, axis=0).T)  # (3, m), component-major
+        for e, at in ((ends0, at_a), (ends0, at_b), (ends1, at_a), (ends1, at_b))
+    )
     da -= x0a
     db -= x0b
     x0a -= x0b  # r = x0a − x0b
@@ -179,27 +180,28 @@ def self_depths(
     return depth
 
 
-def _box_bounds(x0: Array, x1: Array, ia: NDArray[np.int64], ib: NDArray[np.int64]) -> Array:
-    """Distance (P, runs) [m] between the boxes of two segments' axes over each run of
-    :data:`_SWEEP` frames (the last run may be shorter), from component-major ends (3, F, S): a lower
-    bound of the distance between the axes on each of those frames."""
-    n = x0.shape[1]
-    origin = x0[:, :, :1]
-    lo, hi = np.minimum(x0, x1), np.maximum(x0, x1)
-    lo -= origin
-    hi -= origin
-    full = n - n % _SWEEP
-    lo_r, hi_r = lo[:, 0:full:_SWEEP].copy(), hi[:, 0:full:_SWEEP].copy()  # (3, runs, S)
-    for j in range(1, _SWEEP):  # strided passes: faster than a reduction over a middle axis
-        np.minimum(lo_r, lo[:, j:full:_SWEEP], out=lo_r)
-        np.maximum(hi_r, hi[:, j:full:_SWEEP], out=hi_r)
-    if full < n:
-        lo_r = np.concatenate((lo_r, lo[:, full:].min(axis=1, keepdims=True)), axis=1)
-        hi_r = np.concatenate((hi_r, hi[:, full:].max(axis=1, keepdims=True)), axis=1)
-    lo, hi = (np.ascontiguousarray(x.transpose(0, 2, 1)) for x in (lo_r, hi_r))  # (3, S, runs)
-    sep = np.maximum(lo[:, ia] - hi[:, ib], lo[:, ib] - hi[:, ia])  # (3, P, runs)
-    np.maximum(sep, 0.0, out=sep)
-    return np.sqrt(_dot3(sep, sep))
+def _box_bounds(p0: Array, p1: Array, ia: NDArray[np.int64], ib: NDArray[np.int64]) -> Array:
+    """Distance (runs, P) [m] between the axis-aligned boxes of two segments' axes over each run of
+    :data:`_SWEEP` frames (the last run may be shorter), from the ends (F, S, 3): a lower bound of
+    the distance between the axes on each of those frames. Computed in blocks of :data:`_BOX_ROWS`
+    frames, whose temporaries stay in the cache."""
+    n, nseg = p0.shape[:2]
+    out = np.empty((-(-n // _SWEEP), ia.size))
+    for i in range(0, n, _BOX_ROWS):
+        a, b = p0[i : i + _BOX_ROWS], p1[i : i + _BOX_ROWS]
+        low, high = np.minimum(a, b), np.maximum(a, b)
+        rows = a.shape[0]
+        full = rows - rows % _SWEEP
+        lo = low[:full].reshape(-1, _SWEEP, nseg, 3).min(axis=1)  # (runs, S, 3)
+        hi = high[:full].reshape(-1, _SWEEP, nseg, 3).max(axis=1)
+        if full < rows:
+            lo = np.concatenate((lo, low[full:].min(axis=0, keepdims=True)))
+            hi = np.concatenate((hi, high[full:].max(axis=0, keepdims=True)))
+        lo, hi = lo.transpose(2, 1, 0), hi.transpose(2, 1, 0)  # (3, S, runs) views
+        sep = np.maximum(lo[:, ia] - hi[:, ib], lo[:, ib] - hi[:, ia])  # (3, P, runs)
+        np.maximum(sep, 0.0, out=sep)
+        out[i // _SWEEP : i // _SWEEP + lo.shape[2]] = np.sqrt(_dot3(sep, sep)).T
+    return out
 
 
 def prop_gaps(prop: Prop, p0: Array, p1: Array, radius: Array) -> Array:
