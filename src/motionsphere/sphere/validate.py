@@ -193,10 +193,9 @@ def rotation_reports(
         jumps = {}
     cols = sorted(twist_of)
     want_all = mode == "anatomy" and p is not None
-    tw = twist_angle(r[:, cols], taxis[cols][None]) if cols else None
     n = r.shape[0]
     outside = _outside_all(regions, names, p) if p is not None else None
-    excess_all = _twist_excess_all([twist_of[j] for j in cols], tw) if cols else None
+    excess_all = _twist_excess_all([twist_of[j] for j in cols], r, taxis, cols) if cols else None
     out = {}
     for j, name in enumerate(names):
         reg = regions[name]
@@ -229,14 +228,23 @@ def rotation_reports(
     return out, unmodelled
 
 
-def _twist_excess_all(regions: list[Region], tw: NDArray[np.float64]) -> NDArray[np.float64]:
-    """:meth:`Region.twist_excess` of twists (F, K) for K regions at once [rad]."""
+def _twist_excess_all(
+    regions: list[Region], r: NDArray[np.float64], taxis: NDArray[np.float64], cols: list[int]
+) -> NDArray[np.float64]:
+    """:meth:`Region.twist_excess` [rad] (F, K) of the twists of rotations ``r[:, cols]`` (F, K, 4)
+    about their twist axes ``taxis[cols]`` for the K regions at once, in blocks of :data:`_ROWS`
+    frames (elementwise: the same bits as on the whole arrays)."""
     bounds = np.array([reg.twist_bounds for reg in regions], dtype=np.float64)  # (K, 2)
     lo, span = bounds[:, 0], bounds[:, 1] - bounds[:, 0]
-    d = np.mod(tw - lo, _TWO_PI)
-    clamped = np.where(d <= span, tw, np.where(d - span <= _TWO_PI - d, lo + span, lo))
-    e = np.abs(np.remainder(tw - clamped + math.pi, _TWO_PI) - math.pi)
-    return np.where(e <= _ROUND_OFF, 0.0, e)
+    axes = taxis[cols][None]
+    out = np.empty((r.shape[0], len(cols)))
+    for i in range(0, r.shape[0], _ROWS):
+        tw = twist_angle(r[i : i + _ROWS, cols], axes)
+        d = np.mod(tw - lo, _TWO_PI)
+        clamped = np.where(d <= span, tw, np.where(d - span <= _TWO_PI - d, lo + span, lo))
+        e = np.abs(np.remainder(tw - clamped + math.pi, _TWO_PI) - math.pi)
+        out[i : i + _ROWS] = np.where(e <= _ROUND_OFF, 0.0, e)
+    return out
 
 
 #: Frames per block of the swing points and the cone screen: their temporaries stay in the CPU cache
