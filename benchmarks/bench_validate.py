@@ -22,6 +22,12 @@ Baselines: the motion's forward kinematics alone (a fresh Motion's ``global_posi
 scipy's ``Rotation.from_quat(...).apply`` of the F × J rest axes (the swing points by scipy).
 The goal is full-body validation in at most 100 ms.
 
+The self-contact depths (``ContactReport.self_depth``) come from a broad phase that measures the
+exact capsule gap only where a pair can be deeper than its allowance: its time is printed next to
+the full kernel's on every pair-frame (``self_gaps`` + the depths, what the check did before), with
+the share of pair-frames the broad phase leaves to the kernel, and the two results are compared bit
+for bit.
+
 **First call in a process** (``--first``, run in fresh processes, best of ``--repeat``): the time of
 the first ``validate(motion, checks=...)`` after ``import motionsphere`` and the motion's loading
 (both outside the timing), next to the same process's second call and to the first call of a plain
@@ -44,6 +50,7 @@ from scipy.spatial.transform import Rotation
 from timing import best_of
 
 import motionsphere as ms
+from motionsphere.constraints.contacts import CollisionScene, broad_phase, self_depths, self_gaps
 from motionsphere.sphere.trajectory import bone_axes
 from motionsphere.sphere.validate import CHECKS, validate
 
@@ -65,6 +72,23 @@ FIRST_CASES = {
     "sphere + twist + jumps": ("sphere", "twist", "jumps"),
     "all checks (FK computed)": CHECKS,  # the first contacts check imports and builds the capsules
 }
+
+
+def self_contact_kernels(motion: ms.Motion, repeat: int) -> tuple[float, float, float, bool]:
+    """The self-contact depths of ``motion`` by the full kernel and by the broad phase: their best
+    times [s], the share of pair-frames the broad phase measures exactly, and whether the two
+    depth arrays are equal bit for bit."""
+    scene = CollisionScene.build(motion)
+    p0, p1 = scene.body.capsules(motion)
+    r = scene.body.radius
+    ia, ib = scene.allowance.checked
+    allow = scene.allowance.matrix[ia, ib]
+    full = scene.self_depth(self_gaps(p0, p1, r, ia, ib)[0])
+    fast = self_depths(p0, p1, r, ia, ib, allow)
+    share = broad_phase(p0, p1, r, ia, ib, allow)[0].size / full.size
+    t_full = best_of(lambda: scene.self_depth(self_gaps(p0, p1, r, ia, ib)[0]), repeat)
+    t_fast = best_of(lambda: self_depths(p0, p1, r, ia, ib, allow), repeat)
+    return t_full, t_fast, share, full.tobytes() == fast.tobytes()
 
 
 def best_on_new(motion: ms.Motion, checks: tuple[str, ...] | None, repeat: int) -> float:
@@ -158,6 +182,7 @@ def main(argv: list[str] | None = None) -> int:
     t_no_contacts = best_on_new(motion, tuple(c for c in CHECKS if c not in ("self", "props")), args.repeat)
     t_full = best_of(lambda: validate(motion.replace()), args.repeat)
     t_again = best_of(lambda: validate(motion), args.repeat)
+    contacts = self_contact_kernels(motion, args.repeat)
 
     print(f"motion: {args.file.name} tiled to {n} frames × {j} segments ({n * j:,} bone samples)")
     print(f"{'case':<44} {'ms':>9} {'× FK':>7} {'× scipy':>8}")
@@ -175,6 +200,13 @@ def main(argv: list[str] | None = None) -> int:
     row("validate all checks (FK computed)", t_full_fk)
     row("validate all checks (fresh Motion, with FK)", t_full)
     row("validate all checks again (same Motion)", t_again)
+    (t_full_kernel, t_broad, share, same) = contacts
+    row("  self depths: full kernel on every pair-frame", t_full_kernel)
+    row("  self depths: broad phase + kernel", t_broad)
+    print(
+        f"  broad phase: {share:.1%} of the pair-frames measured exactly, {t_full_kernel / t_broad:.1f}× "
+        f"faster, depths {'bit for bit the same' if same else 'DIFFERENT'}"
+    )
     if args.first:
         print(f"\nfirst call in a fresh process (best of {args.repeat}), ms:")
         print(f"{'case':<44} {'first':>9} {'second':>9}")

@@ -152,20 +152,9 @@ def self_depths(
     """
     n, nseg, p = p0.shape[0], p0.shape[1], ia.size
     depth = np.zeros((n, p))
-    if n == 0 or p == 0:
-        return depth
-    bound = _box_bounds(p0, p1, ia, ib) - (radius[ia] + radius[ib])  # (runs, P) [m]
-    scale = max(np.max(p0), -np.min(p0), np.max(p1), -np.min(p1))
-    if not np.isfinite(scale):  # a NaN or infinite coordinate: measure everything
-        bound[:] = -np.inf
-    margin = 1e-9 * max(1.0, float(scale))
-    run, k = np.nonzero(~(bound >= margin - allowance))
+    f, k = broad_phase(p0, p1, radius, ia, ib, allowance)
     if k.size == 0:
         return depth
-    f = (run[:, None] * _SWEEP + np.arange(_SWEEP)).ravel()
-    k = np.repeat(k, _SWEEP)
-    keep = f < n
-    f, k = f[keep], k[keep]
     ends0, ends1 = p0.reshape(-1, 3), p1.reshape(-1, 3)
     at_a, at_b = f * nseg + ia[k], f * nseg + ib[k]  # (m,) rows of the flattened (F·S, 3)
     x0a, x0b, da, db = (
@@ -178,6 +167,27 @@ def self_depths(
     gap, _, _ = _pair_gaps(da, db, x0a, _dot3(da, da), _dot3(db, db), radius[ia[k]] + radius[ib[k]])
     depth[f, k] = np.maximum(-gap - allowance[k], 0.0)
     return depth
+
+
+def broad_phase(
+    p0: Array, p1: Array, radius: Array, ia: NDArray[np.int64], ib: NDArray[np.int64], allowance: Array
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """The pair-frames :func:`self_depths` measures exactly: frames ``f`` and pair columns ``k``
+    (m,) where the box bound cannot show that the pair is no deeper than its allowance (arguments
+    as :func:`self_depths`); every other pair-frame has depth 0."""
+    n = p0.shape[0]
+    if n == 0 or ia.size == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    bound = _box_bounds(p0, p1, ia, ib) - (radius[ia] + radius[ib])  # (runs, P) [m]
+    scale = max(np.max(p0), -np.min(p0), np.max(p1), -np.min(p1))
+    if not np.isfinite(scale):  # a NaN or infinite coordinate: measure everything
+        bound[:] = -np.inf
+    margin = 1e-9 * max(1.0, float(scale))
+    run, k = np.nonzero(~(bound >= margin - allowance))
+    f = (run[:, None] * _SWEEP + np.arange(_SWEEP)).ravel()
+    k = np.repeat(k, _SWEEP)
+    keep = f < n
+    return f[keep], k[keep]
 
 
 def _box_bounds(p0: Array, p1: Array, ia: NDArray[np.int64], ib: NDArray[np.int64]) -> Array:
