@@ -233,18 +233,32 @@ def _twist_excess_all(
 ) -> NDArray[np.float64]:
     """:meth:`Region.twist_excess` [rad] (F, K) of the twists of rotations ``r[:, cols]`` (F, K, 4)
     about their twist axes ``taxis[cols]`` for the K regions at once, in blocks of :data:`_ROWS`
-    frames (elementwise: the same bits as on the whole arrays)."""
+    frames (elementwise: the same bits as on the whole arrays).
+
+    A twist with ``0 <= tw − lo <= span`` is inside its range without the wrap: there ``mod`` gives
+    ``tw − lo`` itself, the clamp keeps ``tw`` and the excess is exactly 0, so only the other cells
+    (and NaNs) go through the wrapped clamp.
+    """
     bounds = np.array([reg.twist_bounds for reg in regions], dtype=np.float64)  # (K, 2)
     lo, span = bounds[:, 0], bounds[:, 1] - bounds[:, 0]
     axes = taxis[cols][None]
-    out = np.empty((r.shape[0], len(cols)))
+    out = np.zeros((r.shape[0], len(cols)))
     for i in range(0, r.shape[0], _ROWS):
         tw = twist_angle(r[i : i + _ROWS, cols], axes)
-        d = np.mod(tw - lo, _TWO_PI)
-        clamped = np.where(d <= span, tw, np.where(d - span <= _TWO_PI - d, lo + span, lo))
-        e = np.abs(np.remainder(tw - clamped + math.pi, _TWO_PI) - math.pi)
-        out[i : i + _ROWS] = np.where(e <= _ROUND_OFF, 0.0, e)
+        rel = tw - lo
+        f, k = np.nonzero(~((rel >= 0.0) & (rel <= span)))
+        if f.size:
+            out[i + f, k] = _wrapped_excess(tw[f, k], lo[k], span[k])
     return out
+
+
+def _wrapped_excess(tw: NDArray[np.float64], lo: NDArray[np.float64], span: NDArray[np.float64]) -> NDArray:
+    """Angle [rad] (n,) from twists ``tw`` (n,) to their ranges ``[lo, lo + span]`` (n,) on the
+    circle, 0 within :data:`_ROUND_OFF` (:meth:`Region.twist_excess`'s arithmetic)."""
+    d = np.mod(tw - lo, _TWO_PI)
+    clamped = np.where(d <= span, tw, np.where(d - span <= _TWO_PI - d, lo + span, lo))
+    e = np.abs(np.remainder(tw - clamped + math.pi, _TWO_PI) - math.pi)
+    return np.where(e <= _ROUND_OFF, 0.0, e)
 
 
 #: Frames per block of the swing points and the cone screen: their temporaries stay in the CPU cache
