@@ -50,7 +50,6 @@ from scipy.spatial.transform import Rotation
 from timing import best_of
 
 import motionsphere as ms
-from motionsphere.constraints.contacts import CollisionScene, broad_phase, self_depths, self_gaps
 from motionsphere.sphere.trajectory import bone_axes
 from motionsphere.sphere.validate import CHECKS, validate
 
@@ -78,6 +77,9 @@ def self_contact_kernels(motion: ms.Motion, repeat: int) -> tuple[float, float, 
     """The self-contact depths of ``motion`` by the full kernel and by the broad phase: their best
     times [s], the share of pair-frames the broad phase measures exactly, and whether the two
     depth arrays are equal bit for bit."""
+    # imported here: the first-call cases time validate's own first import of the constraints
+    from motionsphere.constraints.contacts import CollisionScene, broad_phase, self_depths, self_gaps
+
     scene = CollisionScene.build(motion)
     p0, p1 = scene.body.capsules(motion)
     r = scene.body.radius
