@@ -147,8 +147,8 @@ def self_depths(
     those frames: computing its gap could not give more than −allowance. ``margin`` (1e-9 of the
     largest coordinate, at least 1 nm) is a million times the rounding of either computation.
     The other pair-frames (about 6 % on a walk) get :func:`_pair_gaps`, the full kernel's own
-    elementwise arithmetic, so their depths are its bits; a NaN or infinite coordinate clears
-    nothing, and the depths there are the kernel's too.
+    elementwise arithmetic, so their depths are its bits; the pair-frames of a NaN coordinate, and
+    every pair-frame of a motion with an infinite one, are left to the kernel too.
     """
     n, nseg, p = p0.shape[0], p0.shape[1], ia.size
     depth = np.zeros((n, p))
