@@ -172,7 +172,7 @@ def rotation_reports(
     specs = mode_specs(model, mode)
     rest, taxis = bone_axes(model, specs)
     names = model.skeleton.names
-    p = quat_apply(r, rest[None]) if "sphere" in checks else None
+    p = _swing_points(r, rest) if "sphere" in checks else None
     twist_of = {}
     for j, name in enumerate(names):
         reg = regions[name]
@@ -193,10 +193,9 @@ def rotation_reports(
         jumps = {}
     cols = sorted(twist_of)
     want_all = mode == "anatomy" and p is not None
-    tw = twist_angle(r[:, cols], taxis[cols][None]) if cols else None
     n = r.shape[0]
     outside = _outside_all(regions, names, p) if p is not None else None
-    excess_all = _twist_excess_all([twist_of[j] for j in cols], tw) if cols else None
+    excess_all = _twist_excess_all([twist_of[j] for j in cols], r, taxis, cols) if cols else None
     out = {}
     for j, name in enumerate(names):
         reg = regions[name]
@@ -229,24 +228,65 @@ def rotation_reports(
     return out, unmodelled
 
 
-def _twist_excess_all(regions: list[Region], tw: NDArray[np.float64]) -> NDArray[np.float64]:
-    """:meth:`Region.twist_excess` of twists (F, K) for K regions at once [rad]."""
+def _twist_excess_all(
+    regions: list[Region], r: NDArray[np.float64], taxis: NDArray[np.float64], cols: list[int]
+) -> NDArray[np.float64]:
+    """:meth:`Region.twist_excess` [rad] (F, K) of the twists of rotations ``r[:, cols]`` (F, K, 4)
+    about their twist axes ``taxis[cols]`` for the K regions at once, in blocks of :data:`_ROWS`
+    frames (elementwise: the same bits as on the whole arrays).
+
+    A twist with ``0 <= tw − lo <= span`` is inside its range without the wrap: there ``mod`` gives
+    ``tw − lo`` itself, the clamp keeps ``tw`` and the excess is exactly 0, so only the other cells
+    (and NaNs) go through the wrapped clamp.
+    """
     bounds = np.array([reg.twist_bounds for reg in regions], dtype=np.float64)  # (K, 2)
     lo, span = bounds[:, 0], bounds[:, 1] - bounds[:, 0]
+    axes = taxis[cols][None]
+    out = np.zeros((r.shape[0], len(cols)))
+    for i in range(0, r.shape[0], _ROWS):
+        tw = twist_angle(r[i : i + _ROWS, cols], axes)
+        rel = tw - lo
+        f, k = np.nonzero(~((rel >= 0.0) & (rel <= span)))
+        if f.size:
+            out[i + f, k] = _wrapped_excess(tw[f, k], lo[k], span[k])
+    return out
+
+
+def _wrapped_excess(tw: NDArray[np.float64], lo: NDArray[np.float64], span: NDArray[np.float64]) -> NDArray:
+    """Angle [rad] (n,) from twists ``tw`` (n,) to their ranges ``[lo, lo + span]`` (n,) on the
+    circle, 0 within :data:`_ROUND_OFF` (:meth:`Region.twist_excess`'s arithmetic)."""
     d = np.mod(tw - lo, _TWO_PI)
     clamped = np.where(d <= span, tw, np.where(d - span <= _TWO_PI - d, lo + span, lo))
     e = np.abs(np.remainder(tw - clamped + math.pi, _TWO_PI) - math.pi)
     return np.where(e <= _ROUND_OFF, 0.0, e)
 
 
+#: Frames per block of the swing points and the cone screen: their temporaries stay in the CPU cache
+#: (elementwise passes over a whole long motion's arrays are several times slower).
+_ROWS = 1024
+
+
+def _swing_points(r: NDArray[np.float64], rest: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``quat_apply(r, rest[None])``: swing points (F, J, 3) of rotations (F, J, 4) for rest axes
+    (J, 3), computed in blocks of :data:`_ROWS` frames (elementwise: the same bits)."""
+    p = np.empty(r.shape[:-1] + (3,))
+    for i in range(0, r.shape[0], _ROWS):
+        p[i : i + _ROWS] = quat_apply(r[i : i + _ROWS], rest[None])
+    return p
+
+
 def _outside_all(regions: Mapping[str, Region], names: tuple[str, ...], p: NDArray[np.float64]) -> NDArray:
     """Outside angles (F, J) [rad] of swing points (F, J, 3): cones are screened together (the
-    exp-map chart point against its quadrant's ellipse, for all cone bones at once), and only the
-    cells outside get :meth:`Region._outside`'s exact distance; other kinds bone by bone."""
+    exp-map chart point against its quadrant's ellipse, for all cone bones at once, in blocks of
+    :data:`_ROWS` frames), and only the cells outside get :meth:`Region._outside`'s exact distance
+    (bone by bone over all frames); other kinds bone by bone."""
     out = np.zeros(p.shape[:2])
     cones = [j for j, b in enumerate(names) if regions[b].kind == "cone"]
     if cones:
-        inside = cone_inside(p[:, cones], [regions[names[j]].limit for j in cones])
+        limits = [regions[names[j]].limit for j in cones]
+        inside = np.empty((p.shape[0], len(cones)), dtype=bool)
+        for i in range(0, p.shape[0], _ROWS):
+            inside[i : i + _ROWS] = cone_inside(p[i : i + _ROWS, cones], limits)
         for k, j in enumerate(cones):
             bad = np.flatnonzero(~inside[:, k])
             if bad.size:
