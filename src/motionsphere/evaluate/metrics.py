@@ -142,7 +142,8 @@ def capsule_bottoms(motion: Motion, model: Humanoid | None = None) -> Array:
 
 def lowest_points(motion: Motion, model: Humanoid | None = None) -> tuple[Array, NDArray[np.int64]]:
     """Height [m] of the body's lowest surface point per frame (F,), and the capsule it is on (F,)."""
-    low = capsule_bottoms(motion, model).min(axis=-1)  # (F, S)
+    b = capsule_bottoms(motion, model)
+    low = np.minimum(b[..., 0], b[..., 1])  # (F, S): min(axis=-1) of two, ~50 times faster
     k = np.argmin(low, axis=1)
     return low[np.arange(low.shape[0]), k], k
 
@@ -249,7 +250,8 @@ def foot_skating(
     pts, radii, _ = capsule_endpoints(motion, model, feet)  # (F, 2 feet, 2 ends, 3): heel, toe
     pts[..., 2] -= radii[None, :, None] + float(ground)  # bottom of the capsule above ground
     h = pts[..., 2]
-    v = np.linalg.norm(np.diff(pts[..., :2], axis=0), axis=-1) * motion.fps  # (F-1, nf, 2) [m/s]
+    dx, dy = (pts[1:, ..., c] - pts[:-1, ..., c] for c in (0, 1))
+    v = np.sqrt(dx * dx + dy * dy) * motion.fps  # (F-1, nf, 2) [m/s]: the norm of (dx, dy), its bits
     contact = (h[:-1] <= H) & (h[1:] <= H)
     hm = 0.5 * (h[:-1] + h[1:])
     weight = np.clip(2.0 - np.power(2.0, np.clip(hm, 0.0, None) / H), 0.0, 1.0)
