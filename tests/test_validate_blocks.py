@@ -73,3 +73,38 @@ def test_twist_excess_in_blocks_is_the_whole_array_formula_bit_for_bit(model):
     assert got.tobytes() == want.tobytes()
     assert (got[5:11] == 0).all()  # on the bounds and within the 1e-9 rad round-off of them
     assert (got > 0).any() and (got == 0).any()  # both paths are taken
+
+
+def _reduction_twist(q, axis):
+    """``twist_angle`` with its dot product as the sum reduction it replaced."""
+    q = q * np.where(q[..., :1] < 0, -1.0, 1.0)
+    w = q[..., 0] + 0.0
+    s = np.sum(q[..., 1:] * axis, axis=-1)
+    angle = 2.0 * np.arctan2(s, w)
+    angle = np.where(angle <= -np.pi, angle + 2 * np.pi, angle)
+    return np.where(np.hypot(s, w) > 1e-12, angle, 0.0)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_twist_angle_is_the_sum_reduction_bit_for_bit(seed):
+    """The twist's written-out dot product gives the bits of ``np.sum(..., axis=-1)``, signed zeros
+    included (rotations with zero components, axes along the coordinate axes, -0.0 entries)."""
+    rng = np.random.default_rng(seed)
+    q = _rotations(3000, 5, seed)
+    q[1:200, :, 1:] *= rng.integers(0, 2, size=(199, 5, 3))  # exact zeros in the vector part
+    q[200:300] = -q[200:300]  # the other hemisphere: -0.0 after the sign flip
+    q[300:400, :, 1:] = -0.0
+    q[400:500, :, 1:] *= 1e-200  # tiny products (subnormal, zero)
+    q[500:600, :, 1:] *= 1e10  # large vector parts (huge products, not normalised)
+    axes = quat_normalize(rng.normal(size=(1, 5, 4)))[..., 1:]
+    axes[0, 0] = [0.0, 0.0, 1.0]
+    axes[0, 1] = [-0.0, 1.0, -0.0]
+    axes[0, 2] = [-1.0, 0.0, 0.0]
+    assert twist_angle(q, axes).tobytes() == _reduction_twist(q, axes).tobytes()
+    one = q[:, 3]  # one axis (3,), broadcast
+    assert twist_angle(one, axes[0, 1]).tobytes() == _reduction_twist(one, axes[0, 1]).tobytes()
+    bad = q.copy()
+    bad[7, 1, 2] = np.nan
+    bad[8, 2, 1] = np.inf
+    with np.errstate(invalid="ignore"):
+        assert twist_angle(bad, axes).tobytes() == _reduction_twist(bad, axes).tobytes()

@@ -388,7 +388,9 @@ def twist_angle(q: ArrayLike, axis: ArrayLike) -> Array:
     axis = np.asarray(axis, dtype=np.float64)
     q = q * np.where(q[..., :1] < 0, -1.0, 1.0)
     w = q[..., 0] + 0.0  # -0.0 → +0.0, else atan2(+0, -0) = π and the angle would be 2π
-    s = np.sum(q[..., 1:] * axis, axis=-1)
+    # the dot product written out: np.sum over an axis of 3 is several times slower; + 0.0 gives its
+    # bits (a sum reduction starts from +0.0, so it never returns -0.0)
+    s = q[..., 1] * axis[..., 0] + q[..., 2] * axis[..., 1] + q[..., 3] * axis[..., 2] + 0.0
     angle = 2.0 * np.arctan2(s, w)
     angle = np.where(angle <= -np.pi, angle + 2 * np.pi, angle)
     # at the 180° swing singularity swing_twist returns the identity twist; agree with it
