@@ -76,7 +76,8 @@ def test_twist_excess_in_blocks_is_the_whole_array_formula_bit_for_bit(model):
 
 
 def _reduction_twist(q, axis):
-    """``twist_angle`` with its dot product as the sum reduction it replaced."""
+    """``twist_angle`` as it was: the dot product by a sum reduction, the singularity by ``hypot``."""
+    q, axis = np.asarray(q, dtype=np.float64), np.asarray(axis, dtype=np.float64)
     q = q * np.where(q[..., :1] < 0, -1.0, 1.0)
     w = q[..., 0] + 0.0
     s = np.sum(q[..., 1:] * axis, axis=-1)
@@ -88,7 +89,9 @@ def _reduction_twist(q, axis):
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_twist_angle_is_the_sum_reduction_bit_for_bit(seed):
     """The twist's written-out dot product gives the bits of ``np.sum(..., axis=-1)``, signed zeros
-    included (rotations with zero components, axes along the coordinate axes, -0.0 entries)."""
+    included (rotations with zero components, axes along the coordinate axes, -0.0 entries), and its
+    singularity test the decisions of ``hypot(s, w) > 1e-12`` (values at and around 1e-12, tiny
+    squares, NaN)."""
     rng = np.random.default_rng(seed)
     q = _rotations(3000, 5, seed)
     q[1:200, :, 1:] *= rng.integers(0, 2, size=(199, 5, 3))  # exact zeros in the vector part
@@ -101,6 +104,17 @@ def test_twist_angle_is_the_sum_reduction_bit_for_bit(seed):
     axes[0, 1] = [-0.0, 1.0, -0.0]
     axes[0, 2] = [-1.0, 0.0, 0.0]
     assert twist_angle(q, axes).tobytes() == _reduction_twist(q, axes).tobytes()
+    # around the 180° swing singularity (|(s, w)| = 1e-12): w and the twist component at that scale
+    near = q[600:1600].copy()
+    scale = np.geomspace(1e-14, 1e-10, 1000)[:, None, None] * rng.uniform(0.5, 2.0, size=(1000, 5, 1))
+    near[..., :1] *= scale[..., :1]
+    near[..., 1:] = near[..., 1:] * np.where(rng.random((1000, 5, 3)) < 0.5, scale, 1.0)
+    near[::7] = near[::7] * 1e-150  # underflowing squares
+    for ax in (axes, axes[:, :1], axes[0, 1]):
+        assert twist_angle(near, ax).tobytes() == _reduction_twist(near, ax).tobytes()
+    edge = np.array([[1e-12, 0.0, 0.0, 0.0], [np.nextafter(1e-12, 1), 0, 0, 0], [0.0, 0.0, 0.0, 1e-12],
+                     [0.6e-12, 0.0, 0.0, 0.8e-12], [5e-13, 5e-13, 0, 0], [0.0, 0.0, 0.0, 0.0]])  # fmt: skip
+    assert twist_angle(edge, [0.0, 0.0, 1.0]).tobytes() == _reduction_twist(edge, [0.0, 0.0, 1.0]).tobytes()
     one = q[:, 3]  # one axis (3,), broadcast
     assert twist_angle(one, axes[0, 1]).tobytes() == _reduction_twist(one, axes[0, 1]).tobytes()
     bad = q.copy()

@@ -393,8 +393,15 @@ def twist_angle(q: ArrayLike, axis: ArrayLike) -> Array:
     s = q[..., 1] * axis[..., 0] + q[..., 2] * axis[..., 1] + q[..., 3] * axis[..., 2] + 0.0
     angle = 2.0 * np.arctan2(s, w)
     angle = np.where(angle <= -np.pi, angle + 2 * np.pi, angle)
-    # at the 180° swing singularity swing_twist returns the identity twist; agree with it
-    return np.where(np.hypot(s, w) > 1e-12, angle, 0.0)
+    # at the 180° swing singularity swing_twist returns the identity twist; agree with it. The test
+    # hypot(s, w) > 1e-12 is decided by s² + w² (hypot costs as much as the arctan2) except in a
+    # band around the threshold, far wider than both roundings, and for NaN, where hypot decides
+    n2 = s * s + w * w
+    turned = n2 > 4e-24
+    unsure = ~(turned | (n2 < 0.25e-24))
+    if unsure.any():
+        turned = np.where(unsure, np.hypot(s, w) > 1e-12, turned)
+    return np.where(turned, angle, 0.0)
 
 
 def quat_angle(a: ArrayLike, b: ArrayLike | None = None) -> Array:
