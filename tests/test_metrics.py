@@ -149,3 +149,35 @@ def test_metrics_on_real_files():
     s = metrics.foot_skating(bvh)
     assert s["contact_steps"] > 0 and s["mean_contact_speed_mps"] < 2.0  # a walk, mostly planted feet
     assert metrics.floating(bvh)["min_frames"] == 30  # 0.25 s at 120 Hz
+
+
+def _random_motion(n: int, seed: int) -> ms.Motion:
+    rng = np.random.default_rng(seed)
+    q = rng.normal(size=(n, H.skeleton.num_joints, 4))
+    q /= np.linalg.norm(q, axis=-1, keepdims=True)
+    q[: n // 3] = [1.0, 0.0, 0.0, 0.0]  # the rest pose: ties between the feet, ends at equal heights
+    root = H.rest_root_position + rng.normal(scale=0.3, size=(n, 3))
+    return H.motion(root, q, 60.0)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_lowest_points_and_step_speeds_are_the_whole_array_formulas_bit_for_bit(seed):
+    """lowest_points (the lower end by np.minimum, no (F, S, 2) array) and foot_skating's speeds
+    (sqrt of dx² + dy²) give the bits of the reductions they replaced: a min over the ends' axis,
+    the first capsule on a tie, and np.linalg.norm over (dx, dy)."""
+    m = _random_motion(3000, seed)
+    bottoms = metrics.capsule_bottoms(m)
+    low = bottoms.min(axis=-1)
+    k = np.argmin(low, axis=1)
+    got_low, got_k = metrics.lowest_points(m)
+    assert got_low.tobytes() == low[np.arange(low.shape[0]), k].tobytes()
+    assert got_k.tolist() == k.tolist() and got_k.dtype == np.intp
+    pts, radii, _ = metrics.capsule_endpoints(m, H, metrics.FEET)
+    pts[..., 2] -= radii[None, :, None]
+    v = np.linalg.norm(np.diff(pts[..., :2], axis=0), axis=-1) * m.fps
+    h = pts[..., 2]
+    contact = (h[:-1] <= 0.05) & (h[1:] <= 0.05)
+    s = metrics.foot_skating(m)
+    assert s["contact_steps"] == int(contact.sum()) > 100
+    assert s["mean_contact_speed_mps"] == float(v[contact].mean())
+    assert s["skate_ratio"] == float((v[contact] > 0.5).mean())

@@ -45,6 +45,7 @@ from numpy.typing import NDArray
 from ..errors import MotionValueError, SkeletonMismatch
 from ..humanoid import Humanoid
 from ..kinematics.surface import capsule_bottoms as _capsule_bottoms
+from ..kinematics.surface import lowest_points as _lowest_points
 from ..kinematics.surface import runs_of
 from ..motion import Motion
 from ..rotations import quat_apply
@@ -142,10 +143,8 @@ def capsule_bottoms(motion: Motion, model: Humanoid | None = None) -> Array:
 
 def lowest_points(motion: Motion, model: Humanoid | None = None) -> tuple[Array, NDArray[np.int64]]:
     """Height [m] of the body's lowest surface point per frame (F,), and the capsule it is on (F,)."""
-    b = capsule_bottoms(motion, model)
-    low = np.minimum(b[..., 0], b[..., 1])  # (F, S): min(axis=-1) of two, ~50 times faster
-    k = np.argmin(low, axis=1)
-    return low[np.arange(low.shape[0]), k], k
+    motion, model = _model(motion, model)
+    return _lowest_points(motion, model)
 
 
 def ground_penetration(

@@ -37,15 +37,35 @@ def capsule_bottoms(motion: Motion, model: Humanoid) -> Array:
     :func:`capsule_endpoints`.
     """
     g = np.asarray(motion.global_rotations)
+    pz = np.asarray(motion.global_positions)[..., 2]
+    out = np.empty(pz.shape + (2,))
+    out[..., 0], out[..., 1] = _bottoms(g, pz, model)
+    return out
+
+
+def lowest_points(motion: Motion, model: Humanoid) -> tuple[Array, NDArray[np.intp]]:
+    """Height [m] of the body's lowest surface point per frame (F,), and the capsule it is on (F,):
+    the lower of :func:`capsule_bottoms`' two ends, lowest over the capsules (the first on a tie),
+    its bits, without the (F, S, 2) array (a min over its last axis of two is slow)."""
+    g = np.asarray(motion.global_rotations)
+    pz = np.asarray(motion.global_positions)[..., 2]
+    b0, b1 = _bottoms(g, pz, model)
+    per_capsule = np.ascontiguousarray(np.minimum(b0, b1))  # (F, S), rows contiguous for the argmin
+    k = np.argmin(per_capsule, axis=1)
+    return per_capsule[np.arange(k.size), k], k
+
+
+def _bottoms(g: Array, pz: Array, model: Humanoid) -> tuple[Array, Array]:
+    """Bottom heights [m] (F, S) of the capsules' start and end from global rotations (F, S, 4) and
+    joint heights (F, S)."""
     w, x, y, z = g[..., 0], g[..., 1], g[..., 2], g[..., 3]
     r0 = 2.0 * (x * z - w * y)
     r1 = 2.0 * (y * z + w * x)
     r2 = 1.0 - 2.0 * (x * x + y * y)
-    pz = np.asarray(motion.global_positions)[..., 2]
     caps = model.capsules
     radii = np.array([c.radius for c in caps])
-    out = np.empty(pz.shape + (2,))
-    for k, attr in enumerate(("start", "end")):
+    out = []
+    for attr in ("start", "end"):
         lx, ly, lz = np.array([getattr(c, attr) for c in caps], dtype=np.float64).T
-        out[..., k] = pz + r0 * lx + r1 * ly + r2 * lz - radii
-    return out
+        out.append(pz + r0 * lx + r1 * ly + r2 * lz - radii)
+    return out[0], out[1]
