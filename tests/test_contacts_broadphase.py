@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 
 import motionsphere as ms
 from motionsphere.constraints import check_contacts
-from motionsphere.constraints.contacts import _SWEEP, CollisionScene, self_depths, self_gaps
+from motionsphere.constraints.contacts import _SWEEP, CollisionScene, frame_runs, self_depths, self_gaps
 
 
 def _full_depths(p0, p1, radius, ia, ib, allowance):
@@ -153,3 +153,65 @@ def test_real_takes_report_the_full_kernels_arrays(name):
     assert not report.self_gap.flags.writeable and not report.self_depth.flags.writeable
     if name.startswith("131"):
         assert report.penetrating_pairs(0.001), "CMU 131: hands rest on the thighs"
+
+
+def _dense_penetrating_pairs(report, min_depth):
+    """``ContactReport.penetrating_pairs`` on the dense (F, P) depths, as it was computed."""
+    depth = report.self_depth
+    hit = depth > min_depth
+    cols = np.flatnonzero(hit.any(axis=0))
+    out = [(*report.pairs[k], np.flatnonzero(hit[:, k]), float(depth[:, k].max())) for k in cols]
+    return sorted(out, key=lambda x: -x[3])
+
+
+def _dense_self_penetration(report, threshold):
+    """``metrics.self_penetration``'s max depth and fraction of frames on the dense depths."""
+    depth = np.asarray(report.self_depth)
+    per_frame = depth.max(axis=1) if depth.size else np.zeros(depth.shape[0])
+    if not per_frame.size:
+        return 0.0, 0.0
+    return float(per_frame.max()), float((per_frame > threshold).mean())
+
+
+def _same_summaries(report) -> None:
+    from motionsphere.evaluate import metrics
+
+    for min_depth in (0.0, 1e-6, 0.001, 0.005, 0.05, -1.0):
+        got, want = report.penetrating_pairs(min_depth), _dense_penetrating_pairs(report, min_depth)
+        assert repr([(a, b, d) for a, b, _, d in got]) == repr([(a, b, d) for a, b, _, d in want])
+        assert all(_same_bits(g[2], w[2]) for g, w in zip(got, want, strict=True))
+        pen = metrics.self_penetration(report, min_depth)
+        deepest, fraction = _dense_self_penetration(report, min_depth)
+        assert (repr(pen["max_depth_m"]), repr(pen["fraction_frames"])) == (repr(deepest), repr(fraction))
+    dense_any = (report.self_depth > 1e-6).any() or (report.ground_depth > 1e-6).any()
+    assert report.any_penetration == bool(dense_any)
+
+
+@pytest.mark.parametrize("name", ["01_01.bvh", "131_02.bvh"])
+def test_the_reports_summaries_from_the_measured_cells_are_the_dense_ones(name):
+    """penetrating_pairs, any_penetration, to_dict and metrics.self_penetration read the broad
+    phase's measured pair-frames alone: the same values, bits, frames and order as on the dense
+    depths, also with depths of -0.0, NaN, none positive, and a threshold below 0."""
+    from dataclasses import replace
+
+    motion = ms.to_humanoid(ms.load(require_shared_data("bvh-cmu", name)))
+    report = check_contacts(motion)
+    _same_summaries(report)
+    f, k, d = report.self_depth_cells
+    assert d.size and not (d < 0).any()
+    variants = {
+        "ties": d.round(3),  # equal depths in several pairs: the order of the stable sort
+        "signed zeros": np.where(d > 0, d, -0.0),
+        "none positive": np.where(d > 0, -0.0, d) * 0.0,
+        # a NaN in the deepest pair's column (its max is NaN) and one elsewhere
+        "nan": np.where(np.isin(np.arange(d.size), [np.flatnonzero(k == k[np.argmax(d)])[0], d.size // 2]),
+                        np.nan, d),  # fmt: skip
+    }
+    for name_, dv in variants.items():
+        other = replace(report, _self_cells=(f, k, dv))
+        _same_summaries(other)
+        if name_ != "nan":
+            frames = np.arange(other.num_frames)
+            dense = [{"segments": [a, b], "frames": frame_runs(np.isin(frames, fr)), "max_depth_m": dm}
+                     for a, b, fr, dm in _dense_penetrating_pairs(other, 1e-6)]  # fmt: skip
+            assert other.to_dict()["self_penetration"] == dense, name_

@@ -150,11 +150,22 @@ def self_depths(
     elementwise arithmetic, so their depths are its bits; the pair-frames of a NaN coordinate, and
     every pair-frame of a motion with an infinite one, are left to the kernel too.
     """
-    n, nseg, p = p0.shape[0], p0.shape[1], ia.size
-    depth = np.zeros((n, p))
+    depth = np.zeros((p0.shape[0], ia.size))
+    f, k, d = self_depth_cells(p0, p1, radius, ia, ib, allowance)
+    depth[f, k] = d
+    return depth
+
+
+def self_depth_cells(
+    p0: Array, p1: Array, radius: Array, ia: NDArray[np.int64], ib: NDArray[np.int64], allowance: Array
+) -> tuple[NDArray[np.int64], NDArray[np.int64], Array]:
+    """The pair-frames :func:`self_depths` measures (:func:`broad_phase`), frames ``f`` and pair
+    columns ``k`` (m,), each once, and their depths (m,) [m]: :func:`self_depths` is 0 everywhere
+    else and these values at ``(f, k)``."""
+    nseg = p0.shape[1]
     f, k = broad_phase(p0, p1, radius, ia, ib, allowance)
     if k.size == 0:
-        return depth
+        return f, k, np.zeros(0)
     ends0, ends1 = p0.reshape(-1, 3), p1.reshape(-1, 3)
     at_a, at_b = f * nseg + ia[k], f * nseg + ib[k]  # (m,) rows of the flattened (F·S, 3)
     x0a, x0b, da, db = (
@@ -165,8 +176,7 @@ def self_depths(
     db -= x0b
     x0a -= x0b  # r = x0a − x0b
     gap, _, _ = _pair_gaps(da, db, x0a, _dot3(da, da), _dot3(db, db), radius[ia[k]] + radius[ib[k]])
-    depth[f, k] = np.maximum(-gap - allowance[k], 0.0)
-    return depth
+    return f, k, np.maximum(-gap - allowance[k], 0.0)
 
 
 def broad_phase(
@@ -300,6 +310,12 @@ class CollisionScene:
         ia, ib = self.allowance.checked
         return self_depths(p0, p1, self.body.radius, ia, ib, self.allowance.matrix[ia, ib])
 
+    def self_depth_cells(self, p0: Array, p1: Array) -> tuple[NDArray[np.int64], NDArray[np.int64], Array]:
+        """:meth:`self_depths` as the measured cells: frames, pair columns and depths (m,) each
+        (:func:`self_depth_cells`)."""
+        ia, ib = self.allowance.checked
+        return self_depth_cells(p0, p1, self.body.radius, ia, ib, self.allowance.matrix[ia, ib])
+
 
 @dataclass(frozen=True, eq=False)
 class ContactReport:
@@ -314,7 +330,8 @@ class ContactReport:
         Signed gap between the two capsules [m] (negative = overlap); measured on first access
         (:attr:`self_depth` needs it only where a pair is close).
     self_depth : ndarray, shape (F, P)
-        Penetration depth beyond the allowance [m].
+        Penetration depth beyond the allowance [m]; filled in on first access from the pair-frames
+        the broad phase measured (the summaries below read those alone).
     allowance : ndarray, shape (P,)
         The overlap each pair is allowed [m].
     prop_gap, prop_depth : mapping of prop id -> ndarray (F, S)
@@ -332,7 +349,6 @@ class ContactReport:
 
     segments: tuple[str, ...]
     pairs: tuple[tuple[str, str], ...]
-    self_depth: Array
     allowance: Array
     prop_gap: Mapping[str, Array]
     prop_depth: Mapping[str, Array]
@@ -347,6 +363,33 @@ class ContactReport:
     _p1: Array
     _radius: Array
     _checked: tuple[NDArray[np.int64], NDArray[np.int64]]
+    _self_cells: tuple[NDArray[np.int64], NDArray[np.int64], Array]
+
+    @property
+    def self_depth_cells(self) -> tuple[NDArray[np.int64], NDArray[np.int64], Array]:
+        """The pair-frames the broad phase measured: frames, pair columns and depths (m,) [m], each
+        pair-frame once (read-only); :attr:`self_depth` is these depths there and 0 elsewhere."""
+        return self._self_cells
+
+    @cached_property
+    def self_depth(self) -> Array:
+        f, k, d = self._self_cells
+        depth = np.zeros((self.num_frames, len(self.pairs)))
+        depth[f, k] = d
+        depth.setflags(write=False)  # the report is a value
+        return depth
+
+    def _hits(self, min_depth: float) -> tuple[NDArray[np.int64], NDArray[np.int64], Array] | None:
+        """The measured cells deeper than ``min_depth`` [m], sorted by pair column then frame; None
+        when the dense :attr:`self_depth` is needed (a negative ``min_depth``: unmeasured cells,
+        depth 0, exceed it; a NaN depth, which a column's max returns)."""
+        f, k, d = self._self_cells
+        if not min_depth >= 0.0 or np.isnan(d).any():
+            return None
+        hit = d > min_depth
+        f, k, d = f[hit], k[hit], d[hit]
+        order = np.lexsort((f, k))
+        return f[order], k[order], d[order]
 
     @cached_property
     def _closest(self) -> tuple[Array, Array, Array]:
@@ -385,9 +428,20 @@ class ContactReport:
 
         Returns ``(segment_a, segment_b, frames (n,), max_depth [m])``, deepest first.
         """
-        hit = self.self_depth > min_depth
-        cols = np.flatnonzero(hit.any(axis=0))
-        out = [(*self.pairs[k], np.flatnonzero(hit[:, k]), float(self.self_depth[:, k].max())) for k in cols]
+        cells = self._hits(min_depth)
+        if cells is None:
+            hit = self.self_depth > min_depth
+            cols = np.flatnonzero(hit.any(axis=0))
+            depth = self.self_depth
+            out = [(*self.pairs[k], np.flatnonzero(hit[:, k]), float(depth[:, k].max())) for k in cols]
+            return sorted(out, key=lambda x: -x[3])
+        f, k, d = cells  # a hit column's max is its deepest hit (> min_depth >= 0, the rest is less)
+        if k.size == 0:
+            return []
+        starts = np.flatnonzero(np.diff(k, prepend=-1))
+        stops = np.append(starts[1:], k.size)
+        runs = zip(starts, stops, strict=True)
+        out = [(*self.pairs[int(k[a])], f[a:b], float(d[a:b].max())) for a, b in runs]
         return sorted(out, key=lambda x: -x[3])
 
     def prop_penetrations(
@@ -435,7 +489,7 @@ class ContactReport:
     def any_penetration(self) -> bool:
         """Any self-, prop or ground penetration deeper than :data:`MIN_DEPTH` on any frame."""
         return bool(
-            (self.self_depth > MIN_DEPTH).any()
+            (self._self_cells[2] > MIN_DEPTH).any()
             or any((d > MIN_DEPTH).any() for d in self.prop_depth.values())
             or (self.ground_depth > MIN_DEPTH).any()
         )
@@ -573,14 +627,13 @@ def _check_contacts(motion: Motion, scene: CollisionScene, tol: float) -> Contac
     depth = {k: np.maximum(-g, 0.0) for k, g in prop_gap.items()}
     touching = {k: (g <= tol).any(axis=1) for k, g in prop_gap.items()}
     ground = prop_gaps(scene.ground, p0, p1, r)
-    self_depth, ground_depth = scene.self_depths(p0, p1), np.maximum(-ground, 0.0)
-    arrays = (p0, p1, ground, self_depth, ground_depth, *prop_gap.values(), *depth.values())
+    cells, ground_depth = scene.self_depth_cells(p0, p1), np.maximum(-ground, 0.0)
+    arrays = (p0, p1, ground, *cells, ground_depth, *prop_gap.values(), *depth.values())
     for a in (*arrays, *touching.values()):
         a.setflags(write=False)  # the report is a value
     return ContactReport(
         segments=scene.body.segments,
         pairs=scene.pair_names,
-        self_depth=self_depth,
         allowance=scene.allowance.matrix[ia, ib],
         prop_gap=MappingProxyType(prop_gap),
         prop_depth=MappingProxyType(depth),
@@ -595,4 +648,5 @@ def _check_contacts(motion: Motion, scene: CollisionScene, tol: float) -> Contac
         _p1=p1,
         _radius=r,
         _checked=(ia, ib),
+        _self_cells=cells,
     )

@@ -304,26 +304,40 @@ def self_penetration(report: Any, threshold: float = 0.005) -> dict[str, Any]:
     """Self-penetration beyond the allowance matrix from a ``ContactReport``: pairs deeper than
     ``threshold`` [m] (first/last frame, max depth), the deepest overlap and the fraction of frames
     with one; ``"ok"`` when no pair is deeper than the threshold."""
-    depth = np.asarray(report.self_depth)
-    per_frame = depth.max(axis=1) if depth.size else np.zeros(depth.shape[0])
     pairs = []
     for a, b, frames, dmax in report.penetrating_pairs(threshold):
         pairs.append({"a": a, "b": b, "frames": int(len(frames)), "first": int(frames[0]),
                       "last": int(frames[-1]), "max_depth_m": float(dmax)})  # fmt: skip
-    return {
-        "ok": not pairs,
-        "max_depth_m": float(per_frame.max()) if per_frame.size else 0.0,
-        "fraction_frames": float((per_frame > threshold).mean()) if per_frame.size else 0.0,
-        "threshold_m": threshold,
-        "pairs": pairs,
-    }
+    deepest, fraction = _deepest_self(report, threshold)
+    return {"ok": not pairs, "max_depth_m": deepest, "fraction_frames": fraction, "threshold_m": threshold,
+            "pairs": pairs}  # fmt: skip
+
+
+def _deepest_self(report: Any, threshold: float) -> tuple[float, float]:
+    """The deepest self-penetration [m] and the fraction of frames deeper than ``threshold``: the
+    max and the threshold of the per-frame maxima of ``report.self_depth`` (F, P), read from the
+    measured pair-frames alone (``self_depth_cells``) when some depth is positive and none NaN (then
+    the max is that depth and a frame is deeper than a threshold >= 0 where one of its cells is)."""
+    cells = getattr(report, "self_depth_cells", None)
+    n = report.num_frames
+    if cells is not None and threshold >= 0.0:
+        f, _, d = cells
+        if (d > 0.0).any() and not np.isnan(d).any():
+            deep = np.zeros(n, dtype=bool)
+            deep[f[d > threshold]] = True
+            return float(d.max()), float(deep.mean())
+    depth = np.asarray(report.self_depth)
+    per_frame = depth.max(axis=1) if depth.size else np.zeros(depth.shape[0])
+    if not per_frame.size:
+        return 0.0, 0.0
+    return float(per_frame.max()), float((per_frame > threshold).mean())
 
 
 def prop_penetration(report: Any, threshold: float = 0.005) -> dict[str, Any]:
     """Penetration of segments into props from a ``ContactReport``: per prop the max depth [m],
     the frames deeper than ``threshold`` and the segments; ``"ok"`` when none is deeper."""
     out: dict[str, Any] = {"threshold_m": threshold, "props": {}}
-    worst, frac = 0.0, np.zeros(report.self_depth.shape[0], dtype=bool)
+    worst, frac = 0.0, np.zeros(report.num_frames, dtype=bool)
     for pid, depth in report.prop_depth.items():
         d = np.asarray(depth)
         per_frame = d.max(axis=1) if d.size else np.zeros(d.shape[0])
