@@ -162,10 +162,12 @@ def _random_motion(n: int, seed: int) -> ms.Motion:
 
 @pytest.mark.parametrize("seed", [0, 1])
 def test_lowest_points_and_step_speeds_are_the_whole_array_formulas_bit_for_bit(seed):
-    """lowest_points (the lower end by np.minimum, no (F, S, 2) array) and foot_skating's speeds
+    """lowest_points (the lower end by np.minimum, in blocks of frames) and foot_skating's speeds
     (sqrt of dx² + dy²) give the bits of the reductions they replaced: a min over the ends' axis,
     the first capsule on a tie, and np.linalg.norm over (dx, dy)."""
-    m = _random_motion(3000, seed)
+    from motionsphere.kinematics import surface
+
+    m = _random_motion(2 * surface._ROWS + 17, seed)  # several blocks, the last one short
     bottoms = metrics.capsule_bottoms(m)
     low = bottoms.min(axis=-1)
     k = np.argmin(low, axis=1)

@@ -43,16 +43,28 @@ def capsule_bottoms(motion: Motion, model: Humanoid) -> Array:
     return out
 
 
+#: Frames per block of :func:`lowest_points`: its (F, S) temporaries stay small enough to be reused
+#: from block to block (whole-array temporaries are fresh memory, whose page faults make a first call
+#: in a process ~1.7 times slower; on a warm process the blocks cost ~1 ms more on 10k frames).
+_ROWS = 2048
+
+
 def lowest_points(motion: Motion, model: Humanoid) -> tuple[Array, NDArray[np.intp]]:
     """Height [m] of the body's lowest surface point per frame (F,), and the capsule it is on (F,):
     the lower of :func:`capsule_bottoms`' two ends, lowest over the capsules (the first on a tie),
-    its bits, without the (F, S, 2) array (a min over its last axis of two is slow)."""
+    its bits, without the (F, S, 2) array (a min over its last axis of two is slow), in blocks of
+    :data:`_ROWS` frames (elementwise and per frame: the same bits)."""
     g = np.asarray(motion.global_rotations)
     pz = np.asarray(motion.global_positions)[..., 2]
-    b0, b1 = _bottoms(g, pz, model)
-    per_capsule = np.ascontiguousarray(np.minimum(b0, b1))  # (F, S), rows contiguous for the argmin
-    k = np.argmin(per_capsule, axis=1)
-    return per_capsule[np.arange(k.size), k], k
+    n = pz.shape[0]
+    low, seg = np.empty(n), np.empty(n, dtype=np.intp)
+    for i in range(0, n, _ROWS):
+        b0, b1 = _bottoms(g[i : i + _ROWS], pz[i : i + _ROWS], model)
+        per_capsule = np.ascontiguousarray(np.minimum(b0, b1))  # (B, S), rows contiguous for the argmin
+        k = np.argmin(per_capsule, axis=1)
+        seg[i : i + _ROWS] = k
+        low[i : i + _ROWS] = per_capsule[np.arange(k.size), k]
+    return low, seg
 
 
 def _bottoms(g: Array, pz: Array, model: Humanoid) -> tuple[Array, Array]:
