@@ -144,10 +144,15 @@ def test_each_shortcut_does_what_the_help_says(tab):
     with s.lock:
         tab.ui.camera.apply(View((30.0, -30.0, 12.0), (60.0, -60.0, 12.0), (0.0, 0.0, 1.0), 0.75))
     cam = tab.ui.client.camera
-    tab.wait_until(
-        lambda: np.allclose(cam.position, (30.0, -30.0, 12.0), atol=1e-3), what="the page's camera away"
-    )
-    assert not _inside(*_body_on_screen(tab))
+
+    def away() -> bool:  # the page reports the whole new view (it applies position and look-at apart)
+        return (
+            np.allclose(cam.position, (30.0, -30.0, 12.0), atol=1e-3)
+            and np.allclose(cam.look_at, (60.0, -60.0, 12.0), atol=1e-3)
+            and not _inside(*_body_on_screen(tab))
+        )
+
+    tab.wait_until(away, what="the page's camera away, the body out of view")
     _press(tab, "f")
     tab.wait_until(lambda: _framed(tab), what="F: the body framed")
     # ?: the overlay lists the shortcuts; Escape closes it
