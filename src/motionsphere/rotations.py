@@ -388,11 +388,20 @@ def twist_angle(q: ArrayLike, axis: ArrayLike) -> Array:
     axis = np.asarray(axis, dtype=np.float64)
     q = q * np.where(q[..., :1] < 0, -1.0, 1.0)
     w = q[..., 0] + 0.0  # -0.0 → +0.0, else atan2(+0, -0) = π and the angle would be 2π
-    s = np.sum(q[..., 1:] * axis, axis=-1)
+    # the dot product written out: np.sum over an axis of 3 is several times slower; + 0.0 gives its
+    # bits (a sum reduction starts from +0.0, so it never returns -0.0)
+    s = q[..., 1] * axis[..., 0] + q[..., 2] * axis[..., 1] + q[..., 3] * axis[..., 2] + 0.0
     angle = 2.0 * np.arctan2(s, w)
     angle = np.where(angle <= -np.pi, angle + 2 * np.pi, angle)
-    # at the 180° swing singularity swing_twist returns the identity twist; agree with it
-    return np.where(np.hypot(s, w) > 1e-12, angle, 0.0)
+    # at the 180° swing singularity swing_twist returns the identity twist; agree with it. The test
+    # hypot(s, w) > 1e-12 is decided by s² + w² (hypot costs as much as the arctan2) except in a
+    # band around the threshold, far wider than both roundings, and for NaN, where hypot decides
+    n2 = s * s + w * w
+    turned = n2 > 4e-24
+    unsure = ~(turned | (n2 < 0.25e-24))
+    if unsure.any():
+        turned = np.where(unsure, np.hypot(s, w) > 1e-12, turned)
+    return np.where(turned, angle, 0.0)
 
 
 def quat_angle(a: ArrayLike, b: ArrayLike | None = None) -> Array:

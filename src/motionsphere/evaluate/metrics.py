@@ -45,6 +45,7 @@ from numpy.typing import NDArray
 from ..errors import MotionValueError, SkeletonMismatch
 from ..humanoid import Humanoid
 from ..kinematics.surface import capsule_bottoms as _capsule_bottoms
+from ..kinematics.surface import lowest_points as _lowest_points
 from ..kinematics.surface import runs_of
 from ..motion import Motion
 from ..rotations import quat_apply
@@ -142,9 +143,8 @@ def capsule_bottoms(motion: Motion, model: Humanoid | None = None) -> Array:
 
 def lowest_points(motion: Motion, model: Humanoid | None = None) -> tuple[Array, NDArray[np.int64]]:
     """Height [m] of the body's lowest surface point per frame (F,), and the capsule it is on (F,)."""
-    low = capsule_bottoms(motion, model).min(axis=-1)  # (F, S)
-    k = np.argmin(low, axis=1)
-    return low[np.arange(low.shape[0]), k], k
+    motion, model = _model(motion, model)
+    return _lowest_points(motion, model)
 
 
 def ground_penetration(
@@ -249,7 +249,8 @@ def foot_skating(
     pts, radii, _ = capsule_endpoints(motion, model, feet)  # (F, 2 feet, 2 ends, 3): heel, toe
     pts[..., 2] -= radii[None, :, None] + float(ground)  # bottom of the capsule above ground
     h = pts[..., 2]
-    v = np.linalg.norm(np.diff(pts[..., :2], axis=0), axis=-1) * motion.fps  # (F-1, nf, 2) [m/s]
+    dx, dy = (pts[1:, ..., c] - pts[:-1, ..., c] for c in (0, 1))
+    v = np.sqrt(dx * dx + dy * dy) * motion.fps  # (F-1, nf, 2) [m/s]: the norm of (dx, dy), its bits
     contact = (h[:-1] <= H) & (h[1:] <= H)
     hm = 0.5 * (h[:-1] + h[1:])
     weight = np.clip(2.0 - np.power(2.0, np.clip(hm, 0.0, None) / H), 0.0, 1.0)
@@ -303,26 +304,40 @@ def self_penetration(report: Any, threshold: float = 0.005) -> dict[str, Any]:
     """Self-penetration beyond the allowance matrix from a ``ContactReport``: pairs deeper than
     ``threshold`` [m] (first/last frame, max depth), the deepest overlap and the fraction of frames
     with one; ``"ok"`` when no pair is deeper than the threshold."""
-    depth = np.asarray(report.self_depth)
-    per_frame = depth.max(axis=1) if depth.size else np.zeros(depth.shape[0])
     pairs = []
     for a, b, frames, dmax in report.penetrating_pairs(threshold):
         pairs.append({"a": a, "b": b, "frames": int(len(frames)), "first": int(frames[0]),
                       "last": int(frames[-1]), "max_depth_m": float(dmax)})  # fmt: skip
-    return {
-        "ok": not pairs,
-        "max_depth_m": float(per_frame.max()) if per_frame.size else 0.0,
-        "fraction_frames": float((per_frame > threshold).mean()) if per_frame.size else 0.0,
-        "threshold_m": threshold,
-        "pairs": pairs,
-    }
+    deepest, fraction = _deepest_self(report, threshold)
+    return {"ok": not pairs, "max_depth_m": deepest, "fraction_frames": fraction, "threshold_m": threshold,
+            "pairs": pairs}  # fmt: skip
+
+
+def _deepest_self(report: Any, threshold: float) -> tuple[float, float]:
+    """The deepest self-penetration [m] and the fraction of frames deeper than ``threshold``: the
+    max and the threshold of the per-frame maxima of ``report.self_depth`` (F, P), read from the
+    measured pair-frames alone (``self_depth_cells``) when some depth is positive and none NaN (then
+    the max is that depth and a frame is deeper than a threshold >= 0 where one of its cells is)."""
+    cells = getattr(report, "self_depth_cells", None)
+    n = report.num_frames
+    if cells is not None and threshold >= 0.0:
+        f, _, d = cells
+        if (d > 0.0).any() and not np.isnan(d).any():
+            deep = np.zeros(n, dtype=bool)
+            deep[f[d > threshold]] = True
+            return float(d.max()), float(deep.mean())
+    depth = np.asarray(report.self_depth)
+    per_frame = depth.max(axis=1) if depth.size else np.zeros(depth.shape[0])
+    if not per_frame.size:
+        return 0.0, 0.0
+    return float(per_frame.max()), float((per_frame > threshold).mean())
 
 
 def prop_penetration(report: Any, threshold: float = 0.005) -> dict[str, Any]:
     """Penetration of segments into props from a ``ContactReport``: per prop the max depth [m],
     the frames deeper than ``threshold`` and the segments; ``"ok"`` when none is deeper."""
     out: dict[str, Any] = {"threshold_m": threshold, "props": {}}
-    worst, frac = 0.0, np.zeros(report.self_depth.shape[0], dtype=bool)
+    worst, frac = 0.0, np.zeros(report.num_frames, dtype=bool)
     for pid, depth in report.prop_depth.items():
         d = np.asarray(depth)
         per_frame = d.max(axis=1) if d.size else np.zeros(d.shape[0])
