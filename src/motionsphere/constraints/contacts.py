@@ -304,15 +304,9 @@ class CollisionScene:
         ia, ib = self.allowance.checked
         return np.maximum(-gap - self.allowance.matrix[ia, ib], 0.0)
 
-    def self_depths(self, p0: Array, p1: Array) -> Array:
-        """Penetration depth beyond the allowance (F, P) [m] of capsule ends ``p0, p1`` (F, S, 3):
-        ``self_depth`` of their gaps, measured where they can be deep only (:func:`self_depths`)."""
-        ia, ib = self.allowance.checked
-        return self_depths(p0, p1, self.body.radius, ia, ib, self.allowance.matrix[ia, ib])
-
     def self_depth_cells(self, p0: Array, p1: Array) -> tuple[NDArray[np.int64], NDArray[np.int64], Array]:
-        """:meth:`self_depths` as the measured cells: frames, pair columns and depths (m,) each
-        (:func:`self_depth_cells`)."""
+        """The penetration depths beyond the allowances of capsule ends ``p0, p1`` (F, S, 3) where
+        they can be deep: frames, pair columns and depths (m,) each (:func:`self_depth_cells`)."""
         ia, ib = self.allowance.checked
         return self_depth_cells(p0, p1, self.body.radius, ia, ib, self.allowance.matrix[ia, ib])
 
