@@ -144,6 +144,7 @@ BAD = [
     (_set(7, 4, "abc"), 8, "not a number", "a.pz"),
     (_set(8, 9, "nan"), 9, "not finite", "b.px"),
     (_set(8, 5, "2"), 9, "not a rotation", "a.qw..qz"),
+    (_set(8, 5, "1e300"), 9, "norm inf, not a rotation", "a.qw..qz"),  # no overflow warning either
     (_set(6, 3, "a.qx"), 7, "column named twice", "a.qx"),
     (_set(6, 3, "a.zz"), 7, "missing column", "a.py"),
     (lambda ls: ls.__setitem__(7, ls[7] + ",1"), 8, "header names 23 columns", None),
@@ -158,6 +159,7 @@ BAD = [
 ]  # fmt: skip
 
 
+@pytest.mark.filterwarnings("error::RuntimeWarning")
 @pytest.mark.parametrize("edit, line, message, field", BAD)
 def test_errors_name_the_line_and_column(edit, line, message, field):
     with pytest.raises(ms.FormatError, match=message) as e:

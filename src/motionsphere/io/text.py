@@ -266,7 +266,8 @@ def _build(values, columns, info, header_line, fps, path, warns) -> Motion:
     cols = np.array([[where[f"{n}.{f}"] for f in _FIELDS] for n in names])
     data = values[:, cols]  # (F, J, 7)
     pos, rot = data[..., :3], data[..., 3:]
-    norm = np.linalg.norm(rot, axis=-1)
+    with np.errstate(over="ignore"):  # a huge component: its norm is inf, refused just below
+        norm = np.linalg.norm(rot, axis=-1)
     off = np.abs(norm - 1.0) > _UNIT_TOL
     if off.any():
         f, k = (int(v) for v in np.argwhere(off)[0])
