@@ -30,12 +30,33 @@ def formats() -> tuple[Format, ...]:
 
     found = []
     for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
-        if info.name.startswith("_") or info.name == "registry":
-            continue
-        module = importlib.import_module(f"{__name__}.{info.name}")
-        entries = getattr(module, "FORMATS", None) or (getattr(module, "FORMAT", None),)
-        found.extend(f for f in entries if isinstance(f, Format))
+        if not (info.name.startswith("_") or info.name == "registry"):
+            found.extend(_module_formats(info.name))
     return tuple(found)
+
+
+def _module_formats(name: str) -> tuple[Format, ...]:
+    """The formats module ``name`` of this package registers (none if it defines no ``FORMAT``)."""
+    module = importlib.import_module(f"{__name__}.{name}")
+    entries = getattr(module, "FORMATS", None) or (getattr(module, "FORMAT", None),)
+    return tuple(f for f in entries if isinstance(f, Format))
+
+
+#: The modules registering each file ending, in :func:`formats`' order: a file is read or written
+#: importing only those (the others cost ~25 ms on a first ``load``). ``tests/test_io_registry.py``
+#: checks that this is exactly what :func:`formats` gives.
+_MODULES_BY_ENDING = {
+    ".amc": ("asfamc",), ".asf": ("asfamc",), ".bvh": ("bvh",), ".csv": ("text",), ".fbx": ("fbx",),
+    ".glb": ("gltf",), ".gltf": ("gltf",), ".mvnx": ("mvnx",), ".tsv": ("text",),
+    ".txt": ("openia", "xsens_mt"),
+}  # fmt: skip
+
+
+def _formats_for(ext: str) -> tuple[Format, ...]:
+    """The formats serving the ending ``ext`` (lower case, with its dot), in :func:`formats`' order."""
+    modules = _MODULES_BY_ENDING.get(ext)
+    found = formats() if modules is None else (f for m in modules for f in _module_formats(m))
+    return tuple(f for f in found if ext in f.extensions)
 
 
 def _by_name(name: str) -> Format:
@@ -52,7 +73,7 @@ def format_for(path: str | Path, format: str | None = None, *, writing: bool = F
         fmt = _by_name(format)
     else:
         ext = path.suffix.lower()
-        candidates = [f for f in formats() if ext in f.extensions]
+        candidates = list(_formats_for(ext))
         if not writing:
             candidates = [f for f in candidates if f.load is not None]
         else:
