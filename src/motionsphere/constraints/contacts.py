@@ -150,8 +150,14 @@ def self_depths(
     elementwise arithmetic, so their depths are its bits; the pair-frames of a NaN coordinate, and
     every pair-frame of a motion with an infinite one, are left to the kernel too.
     """
-    depth = np.zeros((p0.shape[0], ia.size))
-    f, k, d = self_depth_cells(p0, p1, radius, ia, ib, allowance)
+    return dense_depths(self_depth_cells(p0, p1, radius, ia, ib, allowance), (p0.shape[0], ia.size))
+
+
+def dense_depths(cells: tuple[NDArray[np.int64], NDArray[np.int64], Array], shape: tuple[int, int]) -> Array:
+    """Depths (F, P) [m] from measured cells ``(frames, pair columns, depths)`` (m,) each: those
+    depths there, 0 elsewhere."""
+    f, k, d = cells
+    depth = np.zeros(shape)
     depth[f, k] = d
     return depth
 
@@ -367,9 +373,7 @@ class ContactReport:
 
     @cached_property
     def self_depth(self) -> Array:
-        f, k, d = self._self_cells
-        depth = np.zeros((self.num_frames, len(self.pairs)))
-        depth[f, k] = d
+        depth = dense_depths(self._self_cells, (self.num_frames, len(self.pairs)))
         depth.setflags(write=False)  # the report is a value
         return depth
 
